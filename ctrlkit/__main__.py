@@ -1,0 +1,7 @@
+"""``python -m ctrlkit`` is the ``ctrlkit`` command."""
+
+import sys
+
+from ctrlkit.cli import main
+
+sys.exit(main())

@@ -1,0 +1,63 @@
+"""Small argument checks shared by every public entry point.
+
+Each message names the parameter, the value received, what was expected and, where there is one, the fix.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+
+def finite(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise ``ValueError`` if it is not a finite real number."""
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a finite real number, got the boolean {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    return x
+
+
+def positive(name: str, value: Any) -> float:
+    """A finite number strictly greater than zero."""
+    x = finite(name, value)
+    if x <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return x
+
+
+def nonnegative(name: str, value: Any) -> float:
+    """A finite number greater than or equal to zero."""
+    x = finite(name, value)
+    if x < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return x
+
+
+def integer(name: str, value: Any, minimum: int) -> int:
+    """An integer (not a float, not a bool) no smaller than ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, int | _np_integer()):
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def choice(name: str, value: Any, options: Iterable[str]) -> str:
+    """One of a fixed set of strings."""
+    options = tuple(options)
+    if value not in options:
+        valid = ", ".join(repr(o) for o in options)
+        raise ValueError(f"{name} must be one of {valid}, got {value!r}")
+    return value
+
+
+def _np_integer() -> type:
+    import numpy as np
+
+    return np.integer
