@@ -1,0 +1,1 @@
+"""Modules written by derivations/; never edited by hand."""

@@ -1,0 +1,242 @@
+"""The minimum-energy plan of the double integrator and the real-time optimal control (RTOC) matrix.
+
+Every formula here comes from ``ctrlkit/_generated/min_energy.py``, which
+``derivations/pontryagin_double_integrator.py`` derives in SymPy and writes; nothing is typed in by hand.
+
+Coefficient convention (paper, eqs. 10-13), with ``s = t - t0``::
+
+    I**2 * theta*(s) = c1*s**3/6 - c2*s**2/2 + c3*s + c4
+    I**2 * omega*(s) = c1*s**2/2 - c2*s + c3
+           tau*(s)   = (c1*s - c2) / I
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ctrlkit import _validation as v
+from ctrlkit._generated import min_energy as _gen
+
+__all__ = [
+    "RTOC_SOLVERS",
+    "MinEnergyPlan",
+    "min_energy_plan",
+    "rtoc_determinant",
+    "rtoc_matrix",
+    "solve_rtoc",
+]
+
+#: The ways :func:`solve_rtoc` can solve ``[T] p = b``: the paper's pseudo-inverse, LU, least squares and the
+#: closed form derived in SymPy.
+RTOC_SOLVERS = ("pinv", "solve", "lstsq", "analytic")
+
+
+@dataclass(frozen=True, kw_only=True)
+class MinEnergyPlan:
+    """The minimum-energy plan from ``(theta0, omega0)`` at ``t0`` to ``(thetaf, omegaf)`` at ``tf``.
+
+    Built by :func:`min_energy_plan`. With ``terminal_weight`` set, the end state is free and
+    ``(thetaf, omegaf)`` is the target of the terminal penalty ``w/2*|x(tf) - target|**2``.
+    """
+
+    theta0: float
+    omega0: float
+    thetaf: float
+    omegaf: float
+    t0: float
+    tf: float
+    inertia: float
+    terminal_weight: float | None
+    coefficients: tuple[float, float, float, float]
+
+    @property
+    def horizon(self) -> float:
+        """``tf - t0``."""
+        return self.tf - self.t0
+
+    def angle(self, t: ArrayLike) -> NDArray[np.float64] | float:
+        """The optimal angle theta*(t), vectorized over ``t``."""
+        return _gen.angle(*self.coefficients, self._s(t), self.inertia)
+
+    def rate(self, t: ArrayLike) -> NDArray[np.float64] | float:
+        """The optimal rate omega*(t), vectorized over ``t``."""
+        c1, c2, c3, _ = self.coefficients
+        return _gen.rate(c1, c2, c3, self._s(t), self.inertia)
+
+    def torque(self, t: ArrayLike) -> NDArray[np.float64] | float:
+        """The optimal control tau*(t), vectorized over ``t``."""
+        c1, c2, _, _ = self.coefficients
+        return _gen.torque(c1, c2, self._s(t), self.inertia)
+
+    @property
+    def cost(self) -> float:
+        """The running cost J* = 1/2 * integral of tau*(t)**2 from t0 to tf."""
+        c1, c2, _, _ = self.coefficients
+        return float(_gen.running_cost(c1, c2, self.horizon, self.inertia))
+
+    @property
+    def terminal_cost(self) -> float:
+        """The terminal penalty at tf: 0 for a fixed-endpoint plan."""
+        if self.terminal_weight is None:
+            return 0.0
+        miss = np.array([self.angle(self.tf) - self.thetaf, self.rate(self.tf) - self.omegaf])
+        return float(self.terminal_weight / 2 * miss @ miss)
+
+    def _s(self, t: ArrayLike):
+        t = np.asarray(t, dtype=float)
+        s = t - self.t0
+        return float(s) if s.ndim == 0 else s
+
+
+def min_energy_plan(
+    theta0: float,
+    omega0: float,
+    thetaf: float,
+    omegaf: float,
+    t0: float = 0.0,
+    tf: float = 1.0,
+    inertia: float = 1.0,
+    terminal_weight: float | None = None,
+) -> MinEnergyPlan:
+    """The plan minimizing ``1/2 * integral(tau**2)`` for ``inertia * theta'' = tau`` (paper, sec. 2.2).
+
+    Parameters
+    ----------
+    theta0, omega0 : float
+        Initial angle and rate at ``t0``.
+    thetaf, omegaf : float
+        Final angle and rate at ``tf`` (the target, when ``terminal_weight`` is given).
+    t0, tf : float
+        Start and end times, ``tf > t0``.
+    inertia : float
+        Inertia ``I > 0``.
+    terminal_weight : float or None
+        None (default): the end state is fixed. A number ``w >= 0``: the end state is free and the cost gains
+        ``w/2 * [(theta(tf) - thetaf)**2 + (omega(tf) - omegaf)**2]``; as ``w`` grows the plan tends to the
+        fixed-endpoint one.
+
+    Returns
+    -------
+    MinEnergyPlan
+
+    Examples
+    --------
+    The paper's manoeuvre, rest at 0 to rest at 1 in one second:
+
+    >>> plan = min_energy_plan(0.0, 0.0, 1.0, 0.0)
+    >>> plan.coefficients
+    (-12.0, -6.0, 0.0, 0.0)
+    >>> plan.torque([0.0, 0.5, 1.0]), plan.cost
+    (array([ 6.,  0., -6.]), 6.0)
+    """
+    theta0 = v.finite("theta0", theta0)
+    omega0 = v.finite("omega0", omega0)
+    thetaf = v.finite("thetaf", thetaf)
+    omegaf = v.finite("omegaf", omegaf)
+    t0 = v.finite("t0", t0)
+    tf = v.finite("tf", tf)
+    if tf <= t0:
+        raise ValueError(f"tf must be greater than t0, got t0={t0!r}, tf={tf!r}")
+    inertia = v.positive("inertia", inertia)
+    if terminal_weight is not None:
+        terminal_weight = v.nonnegative("terminal_weight", terminal_weight)
+    # numpy scalars: an extreme input overflows to inf (caught below) instead of raising mid-formula
+    args = np.array([theta0, omega0, thetaf, omegaf, tf - t0, inertia])
+    with np.errstate(all="ignore"):
+        if terminal_weight is None:
+            c = _gen.fixed_endpoint_coefficients(*args)
+        else:
+            c = _gen.free_endpoint_coefficients(*args, np.float64(terminal_weight))
+    coefficients = tuple(float(x) + 0.0 for x in c)  # + 0.0 turns -0.0 into 0.0
+    if not all(np.isfinite(coefficients)):
+        raise ValueError(
+            "the plan's coefficients overflow a float: the boundary conditions, horizon or inertia are too "
+            f"extreme (got c = {coefficients})"
+        )
+    return MinEnergyPlan(
+        theta0=theta0,
+        omega0=omega0,
+        thetaf=thetaf,
+        omegaf=omegaf,
+        t0=t0,
+        tf=tf,
+        inertia=inertia,
+        terminal_weight=terminal_weight,
+        coefficients=coefficients,
+    )
+
+
+def rtoc_matrix(s: ArrayLike, horizon: float) -> NDArray[np.float64]:
+    """The RTOC matrix [T] of the paper's eq. (19), its typos corrected, at time ``s`` since the start.
+
+    ``[T] p = [theta(s), omega(s), thetaf, omegaf]`` re-plans from the current state; ``s`` may be an
+    array, giving a stack of matrices of shape ``s.shape + (4, 4)``.
+
+    Examples
+    --------
+    >>> rtoc_matrix(0.0, 1.0)
+    array([[ 0.        , -0.        ,  0.        ,  1.        ],
+           [ 0.        , -0.        ,  1.        ,  0.        ],
+           [ 0.16666667, -0.5       ,  1.        ,  1.        ],
+           [ 0.5       , -1.        ,  1.        ,  0.        ]])
+    """
+    s = np.asarray(s, dtype=float)
+    entries = np.broadcast_arrays(*_gen.rtoc_matrix_entries(s, float(horizon)))
+    return np.stack(entries, axis=-1).reshape((*s.shape, 4, 4))
+
+
+def rtoc_determinant(s: ArrayLike, horizon: float) -> NDArray[np.float64] | float:
+    """``det [T] = -(horizon - s)**4 / 12``: the matrix turns singular as the end approaches."""
+    return _gen.rtoc_determinant(s, horizon)
+
+
+def solve_rtoc(s: float, horizon: float, b: ArrayLike, solver: str = "pinv") -> NDArray[np.float64]:
+    """Solve ``[T(s)] p = b`` for the re-planned coefficients ``p = (c1, c2, c3, c4)``.
+
+    Parameters
+    ----------
+    s : float
+        Time since the start, ``0 <= s < horizon``.
+    horizon : float
+        ``tf - t0``.
+    b : array_like, shape (4,) or (n, 4)
+        ``[theta, omega, thetaf, omegaf]``, one row per vehicle.
+    solver : {"pinv", "solve", "lstsq", "analytic"}
+        The Moore-Penrose pseudo-inverse (the paper's choice), LU (``numpy.linalg.solve``), least squares, or
+        the closed form derived in SymPy (no matrix at all).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``p`` with the shape of ``b``. The paper's RTOC absorbs the inertia into ``p``: the control is
+        ``tau = I0 * (c1*s - c2)``.
+
+    Examples
+    --------
+    At the start, re-planning from rest at 0 gives the nominal plan:
+
+    >>> solve_rtoc(0.0, 1.0, [0.0, 0.0, 1.0, 0.0], solver="analytic")
+    array([-12.,  -6.,   0.,   0.])
+    """
+    v.choice("solver", solver, RTOC_SOLVERS)
+    s = v.finite("s", s)
+    horizon = v.positive("horizon", horizon)
+    if not 0 <= s < horizon:
+        raise ValueError(
+            f"s must satisfy 0 <= s < horizon={horizon!r} (no time is left to re-plan at the end), got {s!r}"
+        )
+    b = np.asarray(b, dtype=float)
+    if b.shape[-1:] != (4,) or b.ndim > 2:
+        raise ValueError(f"b must have shape (4,) or (n, 4), got shape {b.shape}")
+    if solver == "analytic":
+        p = _gen.rtoc_coefficients(s, horizon, b[..., 0], b[..., 1], b[..., 2], b[..., 3])
+        return np.stack(np.broadcast_arrays(*p), axis=-1) + 0.0  # + 0.0: no negative zeros
+    matrix = rtoc_matrix(s, horizon)
+    if solver == "pinv":
+        return b @ np.linalg.pinv(matrix).T
+    if solver == "solve":
+        return np.linalg.solve(matrix, b.T).T
+    return np.linalg.lstsq(matrix, b.T, rcond=None)[0].T
