@@ -206,7 +206,8 @@ def solve_rtoc(s: float, horizon: float, b: ArrayLike, solver: str = "pinv") -> 
         ``[theta, omega, thetaf, omegaf]``, one row per vehicle.
     solver : {"pinv", "solve", "lstsq", "analytic"}
         The Moore-Penrose pseudo-inverse (the paper's choice), LU (``numpy.linalg.solve``), least squares, or
-        the closed form derived in SymPy (no matrix at all).
+        the closed form derived in SymPy (no matrix at all). A matrix solver is applied once to the identity
+        (:func:`rtoc_operator`) and the result to every row of ``b``.
 
     Returns
     -------
@@ -234,9 +235,18 @@ def solve_rtoc(s: float, horizon: float, b: ArrayLike, solver: str = "pinv") -> 
     if solver == "analytic":
         p = _gen.rtoc_coefficients(s, horizon, b[..., 0], b[..., 1], b[..., 2], b[..., 3])
         return np.stack(np.broadcast_arrays(*p), axis=-1) + 0.0  # + 0.0: no negative zeros
+    op = rtoc_operator(s, horizon, solver)
+    # p = op @ b, written out elementwise: each trial's p is computed by the same four multiply-adds
+    # whatever the batch size (a BLAS product may block and round differently for different sizes)
+    return b[..., 0:1] * op[:, 0] + b[..., 1:2] * op[:, 1] + b[..., 2:3] * op[:, 2] + b[..., 3:4] * op[:, 3]
+
+
+def rtoc_operator(s: float, horizon: float, solver: str = "pinv") -> NDArray[np.float64]:
+    """The 4x4 matrix mapping ``b`` to ``p`` for a matrix solver: pinv(T), T^-1 by LU or by least squares."""
+    v.choice("solver", solver, RTOC_SOLVERS[:3])
     matrix = rtoc_matrix(s, horizon)
     if solver == "pinv":
-        return b @ np.linalg.pinv(matrix).T
+        return np.linalg.pinv(matrix)
     if solver == "solve":
-        return np.linalg.solve(matrix, b.T).T
-    return np.linalg.lstsq(matrix, b.T, rcond=None)[0].T
+        return np.linalg.solve(matrix, np.eye(4))
+    return np.linalg.lstsq(matrix, np.eye(4), rcond=None)[0]

@@ -1,0 +1,114 @@
+"""Means, standard deviations and covariances accumulated block by block, in a fixed order.
+
+Moments of each random-number block are computed from its own trials, then merged in block order (Chan,
+Golub & LeVeque's pairwise update). The result depends only on the trials, never on how the blocks were
+grouped into chunks or workers, and a run of 10^6 trials need not keep every trial to report its statistics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: The figures of merit, in the paper's Table 3 order.
+METRICS = ("final_state_error", "final_rate_error", "cost")
+
+
+@dataclass(frozen=True)
+class Accumulator:
+    """Running count, mean vector and co-moment matrix of k variables (plus a count of excluded trials)."""
+
+    count: int
+    mean: NDArray[np.float64]
+    comoment: NDArray[np.float64]
+    excluded: int = 0
+
+    @classmethod
+    def empty(cls, k: int) -> Accumulator:
+        return cls(0, np.zeros(k), np.zeros((k, k)))
+
+    @classmethod
+    def from_samples(cls, x: NDArray[np.float64], keep: NDArray[np.bool_] | None = None) -> Accumulator:
+        """Moments of the rows of ``x`` (trials, k), counting only rows where ``keep`` is true."""
+        excluded = 0
+        if keep is not None:
+            excluded = int(x.shape[0] - keep.sum())
+            x = x[keep]
+        n = x.shape[0]
+        if n == 0:
+            return cls(0, np.zeros(x.shape[1]), np.zeros((x.shape[1],) * 2), excluded)
+        mean = x.mean(axis=0)
+        d = x - mean
+        return cls(n, mean, d.T @ d, excluded)
+
+    def merge(self, other: Accumulator) -> Accumulator:
+        if other.count == 0:
+            return Accumulator(self.count, self.mean, self.comoment, self.excluded + other.excluded)
+        if self.count == 0:
+            return Accumulator(other.count, other.mean, other.comoment, self.excluded + other.excluded)
+        n = self.count + other.count
+        delta = other.mean - self.mean
+        mean = self.mean + delta * (other.count / n)
+        comoment = self.comoment + other.comoment + np.outer(delta, delta) * (self.count * other.count / n)
+        return Accumulator(n, mean, comoment, self.excluded + other.excluded)
+
+    @property
+    def covariance(self) -> NDArray[np.float64]:
+        """Sample covariance (ddof = 1); NaN with fewer than two trials."""
+        if self.count < 2:
+            return np.full_like(self.comoment, np.nan)
+        return self.comoment / (self.count - 1)
+
+
+@dataclass(frozen=True)
+class Moments:
+    """Mean and standard deviation (ddof = 1) of one figure of merit over ``count`` trials."""
+
+    mean: float
+    std: float
+    count: int
+
+    @property
+    def standard_error(self) -> float:
+        """Standard error of the mean, ``std / sqrt(count)``."""
+        return self.std / math.sqrt(self.count) if self.count else math.nan
+
+    def to_dict(self) -> dict[str, float]:
+        return {"mean": self.mean, "std": self.std}
+
+
+@dataclass(frozen=True)
+class MethodStatistics:
+    """The figures of merit of one method: final state error, final rate error and cost.
+
+    ``trials`` counts the trials the statistics are over; ``diverged`` the ones left out because their state
+    left every sensible bound (they are reported, never hidden).
+    """
+
+    method: str
+    trials: int
+    diverged: int
+    final_state_error: Moments
+    final_rate_error: Moments
+    cost: Moments
+    covariance: NDArray[np.float64] = field(repr=False)  # (3, 3) over METRICS, ddof = 1
+
+    @classmethod
+    def from_accumulator(cls, method: str, acc: Accumulator) -> MethodStatistics:
+        cov = acc.covariance
+        moments = [
+            Moments(float(acc.mean[i]) if acc.count else math.nan, float(math.sqrt(cov[i, i])), acc.count)
+            for i in range(len(METRICS))
+        ]
+        return cls(method, acc.count, acc.excluded, *moments, covariance=cov)
+
+    def __getitem__(self, metric: str) -> Moments:
+        if metric not in METRICS:
+            raise KeyError(f"unknown figure of merit {metric!r}; valid ones are {', '.join(METRICS)}")
+        return getattr(self, metric)
+
+    def to_dict(self) -> dict[str, dict[str, float]]:
+        return {m: self[m].to_dict() for m in METRICS}

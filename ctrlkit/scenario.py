@@ -1,0 +1,157 @@
+"""One Monte Carlo setting: the manoeuvre, the uncertainty, the sensors, the integrator and the gains."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from ctrlkit import _validation as v
+from ctrlkit.optimal import RTOC_SOLVERS, MinEnergyPlan, min_energy_plan
+from ctrlkit.specs import SecondOrderSpec, design_pv
+
+__all__ = ["PAPER_SPEC", "UPDATE_MODES", "Scenario"]
+
+#: The paper's gain specification (sec. 2.1): xi = 0.7, ts = 0.6 s, ts = 4.6/(xi*wn).
+PAPER_SPEC = {"damping_ratio": 0.7, "settling_time": 0.6, "settling_rule": 4.6}
+#: "continuous": controls evaluated at every RK4 stage (Simulink's continuous blocks); "zoh": computed at
+#: each step's start and held over the step.
+UPDATE_MODES = ("continuous", "zoh")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A Monte Carlo setting; the defaults are the paper's (sec. 3 and Table 3).
+
+    Parameters
+    ----------
+    trials : int
+        Number of vehicles simulated, >= 2 (a standard deviation needs two).
+    seed : int
+        Seed of every random draw (inertia and sensor noise), >= 0.
+    step : float
+        RK4 step ``h``; it must divide ``final_time - start_time`` into whole steps.
+    start_time, final_time : float
+        The manoeuvre runs from ``start_time`` to ``final_time``.
+    theta0, omega0, thetaf, omegaf : float
+        Initial and final angle and rate.
+    noise_std : float
+        Standard deviation of the Gaussian noise on each sensor, drawn once per step, >= 0.
+    inertia : float
+        Nominal inertia ``I0`` that every controller knows, > 0.
+    inertia_spread : float
+        Each trial's true inertia is uniform on ``I0 * (1 -+ inertia_spread)``, in [0, 1).
+    kp, kv : float or None
+        P+V gains; None designs them from the paper's spec (xi = 0.7, ts = 0.6) for ``inertia``.
+    kp_tuned : float
+        KP of the gain-tuned double-integrator patching filter (KV stays ``kv``).
+    det_threshold : float
+        RTOC switches to the open-loop plan when ``|det T| < det_threshold``, >= 0.
+    update : {"continuous", "zoh"}
+        Evaluate the controls at every RK4 stage, or once per step and hold them.
+    rtoc_solver : {"pinv", "solve", "lstsq", "analytic"}
+        How RTOC solves ``[T] p = b``.
+
+    Examples
+    --------
+    >>> sc = Scenario(trials=200, noise_std=0.0)
+    >>> sc.steps, round(sc.gains[0], 2), round(sc.gains[1], 2)
+    (100, 119.95, 15.33)
+    """
+
+    trials: int = 1000
+    seed: int = 0
+    step: float = 0.01
+    start_time: float = 0.0
+    final_time: float = 1.0
+    theta0: float = 0.0
+    omega0: float = 0.0
+    thetaf: float = 1.0
+    omegaf: float = 0.0
+    noise_std: float = 0.01
+    inertia: float = 1.0
+    inertia_spread: float = 0.1
+    kp: float | None = None
+    kv: float | None = None
+    kp_tuned: float = 280.0
+    det_threshold: float = 1e-3
+    update: str = "continuous"
+    rtoc_solver: str = "pinv"
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "trials", v.integer("trials", self.trials, 2))
+        set_(self, "seed", v.integer("seed", self.seed, 0))
+        for name in ("start_time", "final_time", "theta0", "omega0", "thetaf", "omegaf"):
+            set_(self, name, v.finite(name, getattr(self, name)))
+        if self.final_time <= self.start_time:
+            raise ValueError(
+                f"final_time must be greater than start_time, got start_time={self.start_time!r}, "
+                f"final_time={self.final_time!r}"
+            )
+        set_(self, "step", v.positive("step", self.step))
+        horizon = self.final_time - self.start_time
+        n = round(horizon / self.step)
+        if n < 1 or abs(n * self.step - horizon) > 1e-9 * horizon:
+            best = horizon / max(n, 1)
+            raise ValueError(
+                f"step={self.step!r} does not divide the horizon {horizon!r} into whole steps; the nearest "
+                f"valid step is {best!r} ({max(n, 1)} steps)"
+            )
+        set_(self, "noise_std", v.nonnegative("noise_std", self.noise_std))
+        set_(self, "inertia", v.positive("inertia", self.inertia))
+        spread = v.finite("inertia_spread", self.inertia_spread)
+        if not 0 <= spread < 1:
+            raise ValueError(f"inertia_spread must lie in [0, 1), got {self.inertia_spread!r}")
+        set_(self, "inertia_spread", spread)
+        for name in ("kp", "kv"):
+            if getattr(self, name) is not None:
+                set_(self, name, v.nonnegative(name, getattr(self, name)))
+        set_(self, "kp_tuned", v.nonnegative("kp_tuned", self.kp_tuned))
+        set_(self, "det_threshold", v.nonnegative("det_threshold", self.det_threshold))
+        v.choice("update", self.update, UPDATE_MODES)
+        v.choice("rtoc_solver", self.rtoc_solver, RTOC_SOLVERS)
+
+    @property
+    def horizon(self) -> float:
+        """``final_time - start_time``."""
+        return self.final_time - self.start_time
+
+    @property
+    def steps(self) -> int:
+        """Number of RK4 steps, ``round(horizon / step)``."""
+        return round(self.horizon / self.step)
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        """``(kp, kv)``: the given gains, or the paper's design for this inertia where they are None."""
+        if self.kp is not None and self.kv is not None:
+            return self.kp, self.kv
+        design = design_pv(SecondOrderSpec(**PAPER_SPEC, inertia=self.inertia))
+        return (
+            design.kp if self.kp is None else self.kp,
+            design.kv if self.kv is None else self.kv,
+        )
+
+    @property
+    def plan(self) -> MinEnergyPlan:
+        """The nominal minimum-energy plan (inertia ``I0``) every optimal method starts from."""
+        return min_energy_plan(
+            self.theta0,
+            self.omega0,
+            self.thetaf,
+            self.omegaf,
+            t0=self.start_time,
+            tf=self.final_time,
+            inertia=self.inertia,
+        )
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with some fields changed (validated like a new one)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field, with the gains actually used in place of None."""
+        d = dataclasses.asdict(self)
+        d["kp"], d["kv"] = self.gains
+        return d

@@ -1,0 +1,328 @@
+"""The RK4 batch engine, the seven controllers and the patching filters, against DESIGN.md's semantics."""
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.linalg
+
+import ctrlkit as ck
+from ctrlkit import _engine
+
+QUIET = {"noise_std": 0.0, "inertia_spread": 0.0}
+
+
+def test_scenario_defaults_are_the_papers():
+    sc = ck.Scenario()
+    assert (sc.trials, sc.step, sc.noise_std, sc.inertia_spread, sc.kp_tuned) == (
+        1000,
+        0.01,
+        0.01,
+        0.1,
+        280.0,
+    )
+    assert sc.steps == 100
+    kp, kv = sc.gains
+    assert round(kp, 2) == 119.95 and round(kv, 2) == 15.33  # paper, sec. 2.1
+    assert sc.to_dict()["kp"] == kp
+    # gains designed for the nominal inertia: KP = I0 wn^2, KV = 2 xi wn I0
+    assert ck.Scenario(inertia=2.0).gains[0] == pytest.approx(2 * kp)
+
+
+def test_scenario_rejects_unknown_fields_and_is_frozen():
+    with pytest.raises(TypeError, match="trails"):
+        ck.Scenario(trails=10)
+    with pytest.raises(AttributeError):
+        ck.Scenario().trials = 5
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"trials": 1}, "trials must be an integer >= 2"),
+        ({"trials": 10.0}, "trials must be an integer"),
+        (
+            {"step": 0.03},
+            r"does not divide the horizon 1.0 into whole steps; the nearest valid step is 0.0303",
+        ),
+        ({"step": -0.01}, "step must be > 0"),
+        ({"final_time": 0.0}, "final_time must be greater than start_time"),
+        ({"noise_std": -0.1}, "noise_std must be >= 0"),
+        ({"inertia": 0.0}, "inertia must be > 0"),
+        ({"inertia_spread": 1.0}, r"inertia_spread must lie in \[0, 1\)"),
+        ({"kp": -1.0}, "kp must be >= 0"),
+        ({"det_threshold": -1e-3}, "det_threshold must be >= 0"),
+        ({"update": "discrete"}, "update must be one of 'continuous', 'zoh'"),
+        ({"rtoc_solver": "inv"}, "rtoc_solver must be one of"),
+        ({"theta0": float("nan")}, "theta0 must be a finite"),
+    ],
+)
+def test_scenario_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ck.Scenario(**kwargs)
+
+
+def test_unknown_method():
+    with pytest.raises(ValueError, match="unknown method 'pid'; valid methods are pv, open_loop"):
+        ck.simulate("pid", ck.Scenario(trials=2))
+
+
+def test_methods_are_final_classes_behind_one_interface():
+    assert ck.METHODS == ("pv", "open_loop", "rtoc", "di_patch", "di_patch_tuned", "cli_patch")
+    assert ck.ALL_METHODS == (*ck.METHODS, "rtoc_cli_patch")
+    for name in ck.ALL_METHODS:
+        ctrl = ck.make_controller(name, ck.Scenario())
+        assert isinstance(ctrl, ck.Controller) and ctrl.name == name
+        assert type(ctrl).__bases__ == (ck.Controller,)
+    with pytest.raises(TypeError):
+        ck.Controller()
+
+
+def test_result_shapes_and_no_trajectories_by_default():
+    res = ck.simulate("rtoc", ck.Scenario(trials=37))
+    assert res.final_state_error.shape == res.final_rate_error.shape == res.cost.shape == (37,)
+    assert res.inertia.shape == (37,) and res.time.shape == (101,)
+    assert res.theta is None and res.omega is None and res.torque is None
+    full = ck.simulate("rtoc", ck.Scenario(trials=37), trajectories=True)
+    assert full.theta.shape == (37, 101) and full.torque.shape == (37, 100)
+    np.testing.assert_array_equal(full.theta[:, -1] - 1.0, res.final_state_error)
+
+
+def test_inertia_draws_are_uniform_on_the_spread():
+    res = ck.simulate("open_loop", ck.Scenario(trials=5000, inertia=2.0))
+    assert res.inertia.min() >= 1.8 and res.inertia.max() <= 2.2
+    # Uniform(1.8, 2.2): mean 2, std 0.4/sqrt(12); 4 standard errors
+    assert res.inertia.mean() == pytest.approx(2.0, abs=4 * 0.4 / math.sqrt(12) / math.sqrt(5000))
+
+
+def test_seeded_and_independent_of_chunking():
+    sc = ck.Scenario(trials=3000, seed=5)
+    a = ck.simulate("cli_patch", sc, chunk_blocks=1)
+    b = ck.simulate("cli_patch", sc, chunk_blocks=3)
+    np.testing.assert_array_equal(a.cost, b.cost)
+    np.testing.assert_array_equal(a.final_rate_error, b.final_rate_error)
+    assert a.statistics().to_dict() == b.statistics().to_dict()
+    np.testing.assert_array_equal(a.statistics().covariance, b.statistics().covariance)
+    other = ck.simulate("cli_patch", sc.replace(seed=6))
+    assert not np.array_equal(a.cost, other.cost)
+
+
+# --- exactness where the model says RK4 is exact -------------------------------------------------------
+
+
+def test_open_loop_rk4_is_exact_for_the_polynomial_plan():
+    # With tau* linear in t, omega is quadratic and theta cubic: RK4 (Simpson's rule in disguise) integrates
+    # them exactly, so even with I != I0 open loop lands on theta = thetaf*I0/I to rounding, and J = J*.
+    sc = ck.Scenario(trials=2, noise_std=0.0, inertia=1.0, inertia_spread=0.2)
+    res = ck.simulate("open_loop", sc)
+    np.testing.assert_allclose(res.final_state_error, 1.0 / res.inertia - 1.0, atol=1e-13)
+    np.testing.assert_allclose(res.final_rate_error, 0.0, atol=1e-13)
+    np.testing.assert_allclose(res.cost, 6.0, rtol=1e-13)
+
+
+@pytest.mark.parametrize(
+    "scenario",
+    [
+        ck.Scenario(trials=2, **QUIET),
+        ck.Scenario(trials=2, theta0=0.5, omega0=-1, thetaf=-2, omegaf=0.3, **QUIET),
+    ],
+)
+def test_noise_free_optimal_methods_fly_the_plan(scenario):
+    plan = scenario.plan
+    t = scenario.start_time + scenario.step * np.arange(scenario.steps + 1)
+    # open loop and RTOC apply a torque that is a polynomial in t alone: RK4 integrates it exactly, and
+    # RTOC's re-plan from the exact state is the plan itself. The two inversion-filter methods feed back
+    # the stage states, so they fly the plan to RK4's accuracy, bounded by Richardson's estimate.
+    for method in ("open_loop", "rtoc", "cli_patch", "rtoc_cli_patch"):
+        res = ck.simulate(method, scenario, trajectories=True)
+        tol = tol_rate = tol_cost = 1e-10
+        if method in ("cli_patch", "rtoc_cli_patch"):
+            fine = ck.simulate(method, scenario.replace(step=scenario.step / 2), trajectories=True)
+            tol = 2 * np.abs(res.theta[0] - fine.theta[0][::2]).max()
+            tol_rate = 2 * np.abs(res.omega[0] - fine.omega[0][::2]).max()
+            tol_cost = 2 * abs(res.cost[0] - fine.cost[0])
+            assert max(tol, tol_rate) < 1e-5
+        np.testing.assert_allclose(res.theta[0], plan.angle(t), rtol=0, atol=tol, err_msg=method)
+        np.testing.assert_allclose(res.final_state_error, 0, atol=tol)
+        np.testing.assert_allclose(res.final_rate_error, 0, atol=tol_rate)
+        np.testing.assert_allclose(res.cost, plan.cost, rtol=0, atol=tol_cost + 1e-12)
+        if method in ("open_loop", "rtoc"):
+            np.testing.assert_allclose(res.torque[0], plan.torque(t[:-1]), atol=1e-9)
+
+
+def _pv_exact_final_state(kp, kv, inertia, x0, target, horizon):
+    # x' = A x + B*target is linear with a constant input: the augmented matrix exponential is exact
+    a = np.array([[0, 1, 0], [-kp / inertia, -kv / inertia, kp * target / inertia], [0, 0, 0]])
+    return (scipy.linalg.expm(a * horizon) @ np.array([*x0, 1.0]))[:2]
+
+
+def test_rk4_global_error_falls_as_h4():
+    # The order is fitted on P+V (exponential dynamics) with I != I0: open loop cannot show it, RK4 is
+    # exact there (test above). Steps 1/40 .. 1/320 keep h*wn <= 0.27, in RK4's asymptotic range.
+    inertia = 1.07
+    kp, kv = ck.Scenario().gains
+    exact = _pv_exact_final_state(kp, kv, inertia, (0.0, 0.0), 1.0, 1.0)
+    steps = np.array([1 / 40, 1 / 80, 1 / 160, 1 / 320])
+    errors = []
+    for h in steps:
+        sc = ck.Scenario(trials=2, step=h, noise_std=0.0, inertia_spread=0.0)
+        run = _engine.integrate(ck.PV(kp, kv, 1.0), sc, _engine.Draws(np.full(2, inertia), None))
+        errors.append(np.abs([run.final_state_error[0] + 1 - exact[0], run.final_rate_error[0] - exact[1]]))
+    errors = np.array(errors)
+    for component in range(2):
+        order = np.polyfit(np.log(steps), np.log(errors[:, component]), 1)[0]
+        assert order == pytest.approx(4.0, abs=0.15)
+
+
+def test_zoh_open_loop_rate_error_is_the_left_riemann_sum():
+    # zoh holds tau*(t_k) = 6 - 12 t_k over each step: omega(1) = h * sum(6 - 12 t_k) = 0.06 at h = 0.01
+    res = ck.simulate("open_loop", ck.Scenario(trials=2, update="zoh", **QUIET))
+    h, t = 0.01, 0.01 * np.arange(100)
+    assert res.final_rate_error[0] == pytest.approx(h * np.sum(6 - 12 * t), abs=1e-12)
+    assert res.final_rate_error[0] == pytest.approx(0.06, abs=1e-12)
+    # the cost is the left-Riemann sum of tau^2/2 too
+    assert res.cost[0] == pytest.approx(h * np.sum((6 - 12 * t) ** 2) / 2, rel=1e-12)
+    continuous = ck.simulate("open_loop", ck.Scenario(trials=2, **QUIET))
+    assert abs(continuous.final_rate_error[0]) < 1e-13
+
+
+class _SensorSpy(ck.Controller):
+    """Applies no torque and records every sensed angle: with theta = 0 throughout, theta_hat is the noise."""
+
+    name = "spy"
+    title = "spy"
+
+    def __init__(self):
+        self.calls = []
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        return cls()
+
+    def torque(self, t, theta_hat, omega_hat, held):
+        self.calls.append((t, theta_hat.copy(), omega_hat.copy()))
+        return np.zeros_like(theta_hat)
+
+
+def test_noise_is_drawn_once_per_step_and_held_over_the_four_stages():
+    sc = ck.Scenario(trials=3, theta0=0.0, omega0=0.0, noise_std=0.01)
+    spy = _SensorSpy()
+    ck.simulate(spy, sc)
+    assert len(spy.calls) == 4 * sc.steps
+    stages = np.array([c[1] for c in spy.calls]).reshape(sc.steps, 4, 3)
+    times = np.array([c[0] for c in spy.calls]).reshape(sc.steps, 4)
+    np.testing.assert_allclose(times[:, 1:] - times[:, :1], [[0.005, 0.005, 0.01]] * sc.steps, atol=1e-12)
+    for stage in range(1, 4):
+        np.testing.assert_array_equal(stages[:, stage], stages[:, 0])
+    expected = _engine.draw_block(sc, 0, 3).noise[:, 0, :]
+    np.testing.assert_array_equal(stages[:, 0], expected)
+    assert np.all(np.abs(np.diff(stages[:, 0], axis=0)) > 0)  # a fresh draw every step
+    assert np.std(stages[:, 0]) == pytest.approx(0.01, rel=0.15)  # 300 draws: ~4 sigma of the std
+
+
+def test_rtoc_switch_engages_at_t_0669():
+    # |det T| = (1 - t)^4 / 12 < 0.001  <=>  t > 1 - 0.012^(1/4) = 0.66902;
+    # the first grid point past it is 0.67
+    sc = ck.Scenario()
+    ctrl = ck.make_controller("rtoc", sc)
+    switched = [k * 0.01 for k in range(100) if ctrl.sample(k * 0.01, np.zeros(1), np.zeros(1)) is None]
+    assert switched[0] == pytest.approx(0.67)
+    assert switched == pytest.approx([0.01 * k for k in range(67, 100)])
+    assert 0.66 < 1 - 0.012**0.25 <= 0.67
+
+
+# --- python-control systems ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("inertia", [1.0, 2.5])
+def test_inversion_filter_cancels_the_loop(inertia):
+    # F(s) * KP/(I0 s^2 + KV s + KP) = 1/(I0 s^2)
+    kp, kv = ck.Scenario(inertia=inertia).gains
+    series = ct.minreal(ck.control_law_inversion_filter(kp, kv, inertia) * ck.pv_closed_loop(kp, kv, inertia))
+    target = ck.double_integrator_filter(inertia)
+    num, den = np.squeeze(series.num[0][0]), np.squeeze(series.den[0][0])
+    np.testing.assert_allclose(num / den[0], np.squeeze(target.num[0][0]) / inertia, rtol=1e-9)
+    np.testing.assert_allclose(den / den[0], [1.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_pv_loop_matches_the_closed_loop_transfer_function():
+    kp, kv = ck.Scenario().gains
+    loop_tf = ct.minreal(ct.tf(ck.pv_loop(kp, kv))[0, 0], verbose=False)
+    ref = ck.pv_closed_loop(kp, kv)
+    np.testing.assert_allclose(np.squeeze(loop_tf.den[0][0]), np.squeeze(ref.den[0][0]), rtol=1e-10)
+
+
+def _l1_norm(sys, horizon=5.0):
+    t = np.linspace(0, horizon, 200001)
+    g = ct.impulse_response(sys, t).outputs
+    return float(np.sum(np.abs(g)) * (t[1] - t[0]))
+
+
+@pytest.mark.parametrize("method", ck.NOMINAL_METHODS)
+def test_nominal_response_agrees_with_simulate(method):
+    sc = ck.Scenario(trials=2, theta0=0.2, omega0=0.5, thetaf=1.5, **QUIET)
+    nominal = ck.nominal_response(method, sc)
+    sim = ck.simulate(method, sc, trajectories=True)
+    fine = ck.simulate(method, sc.replace(step=sc.step / 2), trajectories=True)
+    # RK4's own error, by Richardson: |x_h - x_h/2| ~ (1 - 2^-4) |x_h - x|; allow twice it
+    rk4 = 2 * np.abs(sim.theta[0] - fine.theta[0][::2]).max() + 1e-12
+    rk4_rate = 2 * np.abs(sim.omega[0] - fine.omega[0][::2]).max() + 1e-12
+    # forced_response interpolates its input linearly between samples: off by <= h^2/8 max|theta_d''|,
+    # which reaches each output through the loop's impulse response, at most its L1 norm times that
+    interp = 0.0
+    if method in ("di_patch", "di_patch_tuned", "cli_patch"):
+        t = np.linspace(sc.start_time, sc.final_time, 10001)
+        theta_d = ck.filters.reference(method, sc, t)
+        curvature = np.abs(np.gradient(np.gradient(theta_d, t), t))[5:-5].max()
+        interp = sc.step**2 / 8 * curvature
+    kp = sc.kp_tuned if method == "di_patch_tuned" else sc.gains[0]
+    loop = ck.pv_loop(kp, sc.gains[1])
+    bound_theta = _l1_norm(loop[0, 0]) * interp + rk4
+    bound_rate = _l1_norm(loop[1, 0]) * interp + rk4_rate
+    assert np.abs(nominal.outputs[0] - sim.theta[0]).max() <= bound_theta
+    assert np.abs(nominal.outputs[1] - sim.omega[0]).max() <= bound_rate
+    assert nominal.output_labels == ["theta", "omega", "tau"]
+
+
+def test_nominal_response_rejects_nonlinear_methods():
+    with pytest.raises(ValueError, match="linear methods"):
+        ck.nominal_response("rtoc", ck.Scenario())
+
+
+# --- the paper's numbers the model predicts ------------------------------------------------------------
+#
+# Of Table 3, the model of DESIGN.md predicts the P+V mean cost, and the double-integrator patching
+# filter's mean final errors (its lag is deterministic); the means of the tuned patch and the control-law
+# inversion filter come out close too, and are compared in the reproduction report. It does not predict:
+# the open-loop spreads (open loop never reads its sensors, so its rate error and cost have no spread at
+# all, while the paper reports sigma_w = 0.0100 and sigma_J = 0.69), the P+V state spread (0.0020 here,
+# 0.0101 in the paper), or RTOC's small spreads (after the det-switch at t = 0.67 the last third is flown
+# open loop, so the inertia error acts unopposed: sigma_w ~ 0.1 here, 0.0093 in the paper).
+
+
+def _z(ours, paper_mean, paper_std, n=1000):
+    """Distance in standard errors between two independent sample means of n trials each."""
+    se = math.hypot(ours.std / math.sqrt(ours.count), paper_std / math.sqrt(n))
+    return (ours.mean - paper_mean) / se
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    sc = ck.Scenario()
+    return {m: ck.simulate(m, sc).statistics() for m in ("pv", "di_patch")}
+
+
+def test_pv_mean_cost_near_the_papers(paper_runs):
+    # Table 3: mu_J = 236.72, sigma_J = 13.4524
+    assert abs(_z(paper_runs["pv"].cost, 236.72, 13.4524)) < 4
+
+
+def test_double_integrator_patch_lag(paper_runs):
+    # Table 3: theta error -0.0484 (sigma 0.0021), omega error 0.6711 (sigma 0.0224)
+    st = paper_runs["di_patch"]
+    assert abs(_z(st.final_state_error, -0.0484, 0.0021)) < 4
+    assert abs(_z(st.final_rate_error, 0.6711, 0.0224)) < 4
+    # and the lag is the loop's, not the noise's: the noise-free nominal response ends there too
+    nominal = ck.nominal_response("di_patch", ck.Scenario())
+    assert nominal.outputs[1, -1] == pytest.approx(0.6711, abs=0.01)
