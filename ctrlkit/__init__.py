@@ -24,6 +24,7 @@ from ctrlkit.filters import (
     double_integrator_filter,
     nominal_response,
 )
+from ctrlkit.montecarlo import ComparisonResult, compare, compare_rtoc_solvers
 from ctrlkit.optimal import (
     RTOC_SOLVERS,
     MinEnergyPlan,
@@ -47,6 +48,7 @@ __all__ = [
     "RTOC",
     "RTOC_SOLVERS",
     "CLIPatch",
+    "ComparisonResult",
     "Controller",
     "DIPatch",
     "DIPatchTuned",
@@ -62,6 +64,8 @@ __all__ = [
     "SimulationResult",
     "StepInfo",
     "__version__",
+    "compare",
+    "compare_rtoc_solvers",
     "control_law_inversion_filter",
     "design_pv",
     "double_integrator",

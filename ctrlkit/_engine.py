@@ -40,6 +40,14 @@ def block_sizes(trials: int) -> list[int]:
     return [RNG_BLOCK] * full + ([rest] if rest else [])
 
 
+def chunk_ranges(trials: int, chunk_blocks: int) -> list[range]:
+    """Consecutive groups of ``chunk_blocks`` random-number blocks covering ``trials`` trials."""
+    if isinstance(chunk_blocks, bool) or not isinstance(chunk_blocks, int | np.integer) or chunk_blocks < 1:
+        raise ValueError(f"chunk_blocks must be an integer >= 1, got {chunk_blocks!r}")
+    nblocks = len(block_sizes(trials))
+    return [range(b, min(b + chunk_blocks, nblocks)) for b in range(0, nblocks, chunk_blocks)]
+
+
 @dataclass(frozen=True)
 class Draws:
     """The random inputs of a group of trials: true inertias and held sensor noise (steps, 2, trials)."""

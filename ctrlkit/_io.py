@@ -10,6 +10,18 @@ from pathlib import Path
 from typing import IO
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _publish(tmp: str, path: Path) -> None:
+    """Give the temporary file the permissions a plain open() would have, then rename it into place."""
+    os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, path)
+
+
 def check_writable(name: str, path: str | os.PathLike) -> Path:
     """Resolve ``path`` and check that its folder exists, so a long run does not fail at the very end."""
     p = Path(path)
@@ -30,7 +42,7 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[
     try:
         with os.fdopen(fd, mode, **kwargs) as fh:
             yield fh
-        os.replace(tmp, p)
+        _publish(tmp, p)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
@@ -50,7 +62,7 @@ def write_with(path: str | os.PathLike, writer: Callable[[str], None], suffix: s
     os.close(fd)
     try:
         writer(tmp)
-        os.replace(tmp, p)
+        _publish(tmp, p)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -11,6 +11,7 @@ import json
 import sys
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
 from ctrlkit import _io
 from ctrlkit.specs import SecondOrderSpec, design_pv
@@ -121,6 +122,272 @@ def _run_design(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ---------------------------------------------------------------------------------------- scenarios
+
+
+def _add_scenario_options(p: argparse.ArgumentParser, trials: int = 1000) -> None:
+    from ctrlkit.optimal import RTOC_SOLVERS
+    from ctrlkit.scenario import UPDATE_MODES
+
+    g = p.add_argument_group("scenario (defaults: the paper's)")
+    g.add_argument("--trials", type=_count, default=trials, help=f"Monte Carlo trials (default {trials})")
+    g.add_argument("--seed", type=_count, default=0, help="random seed (default 0)")
+    g.add_argument("--step", type=_number, default=0.01, help="RK4 step h [s] (default 0.01)")
+    g.add_argument("--start-time", type=_number, default=0.0, help="t0 [s] (default 0)")
+    g.add_argument("--final-time", type=_number, default=1.0, help="tf [s] (default 1)")
+    g.add_argument("--theta0", type=_number, default=0.0, help="initial angle (default 0)")
+    g.add_argument("--omega0", type=_number, default=0.0, help="initial rate (default 0)")
+    g.add_argument("--thetaf", type=_number, default=1.0, help="final angle (default 1)")
+    g.add_argument("--omegaf", type=_number, default=0.0, help="final rate (default 0)")
+    g.add_argument("--noise-std", type=_number, default=0.01, help="sensor noise sigma (default 0.01)")
+    g.add_argument("--inertia", type=_number, default=1.0, help="nominal inertia I0 (default 1)")
+    g.add_argument(
+        "--inertia-spread", type=_number, default=0.1, help="I ~ U(I0(1-s), I0(1+s)) (default 0.1)"
+    )
+    g.add_argument("--damping-ratio", type=_number, help="design KP, KV from xi (with --settling-time)")
+    g.add_argument("--settling-time", type=_number, help="design KP, KV from ts (with --damping-ratio)")
+    g.add_argument("--kp", type=_number, help="P+V position gain (default: designed, 119.95 for I0 = 1)")
+    g.add_argument("--kv", type=_number, help="P+V velocity gain (default: designed, 15.33 for I0 = 1)")
+    g.add_argument("--kp-tuned", type=_number, default=280.0, help="KP of di_patch_tuned (default 280)")
+    g.add_argument("--det-threshold", type=_number, default=1e-3, help="RTOC switch |det T| (default 1e-3)")
+    g.add_argument("--update", choices=UPDATE_MODES, default="continuous", help="control evaluation")
+    g.add_argument("--rtoc-solver", choices=RTOC_SOLVERS, default="pinv", help="RTOC solver (default pinv)")
+
+
+def scenario_from_args(args: argparse.Namespace):
+    """The :class:`~ctrlkit.Scenario` named by the scenario options."""
+    from ctrlkit.scenario import Scenario
+
+    kp, kv = args.kp, args.kv
+    designed = args.damping_ratio is not None or args.settling_time is not None
+    if designed:
+        if args.damping_ratio is None or args.settling_time is None:
+            raise UsageError("give --damping-ratio and --settling-time together")
+        if kp is not None or kv is not None:
+            raise UsageError("give either --damping-ratio/--settling-time or --kp/--kv, not both")
+        spec = SecondOrderSpec(
+            damping_ratio=args.damping_ratio, settling_time=args.settling_time, inertia=args.inertia
+        )
+        design = design_pv(spec)
+        kp, kv = design.kp, design.kv
+    return Scenario(
+        trials=args.trials,
+        seed=args.seed,
+        step=args.step,
+        start_time=args.start_time,
+        final_time=args.final_time,
+        theta0=args.theta0,
+        omega0=args.omega0,
+        thetaf=args.thetaf,
+        omegaf=args.omegaf,
+        noise_std=args.noise_std,
+        inertia=args.inertia,
+        inertia_spread=args.inertia_spread,
+        kp=kp,
+        kv=kv,
+        kp_tuned=args.kp_tuned,
+        det_threshold=args.det_threshold,
+        update=args.update,
+        rtoc_solver=args.rtoc_solver,
+    )
+
+
+def _methods(text: str) -> list[str]:
+    from ctrlkit.controllers import ALL_METHODS
+
+    if text == "all":
+        return list(ALL_METHODS)
+    names = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in names if m not in ALL_METHODS]
+    if unknown or not names:
+        raise UsageError(
+            f"--methods: unknown method {', '.join(map(repr, unknown)) or repr(text)}; valid: "
+            f"{','.join(ALL_METHODS)} or all"
+        )
+    return names
+
+
+def _output(name: str, path: str | None) -> str | None:
+    if path is not None and path != "-":
+        _io.check_writable(name, path)
+    return path
+
+
+def _save_figure(fig, path: str) -> None:
+    _io.write_with(path, lambda tmp: fig.savefig(tmp, dpi=130, format=Path(path).suffix[1:] or "png"))
+
+
+# ----------------------------------------------------------------------------------------- simulate
+
+
+def _add_simulate(sub) -> None:
+    from ctrlkit.controllers import ALL_METHODS
+
+    p = sub.add_parser(
+        "simulate",
+        help="simulate one method over many trials",
+        description="Simulate one method; print a one-line summary, optionally plot its time response.",
+    )
+    p.add_argument("--method", required=True, choices=ALL_METHODS, help="the control method")
+    _add_scenario_options(p)
+    p.add_argument("--plot", metavar="PATH", help="time response figure (nominal and a few trials)")
+    p.set_defaults(run=_run_simulate)
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    from ctrlkit.simulate import simulate
+
+    _output("--plot", args.plot)
+    scenario = scenario_from_args(args)
+    if args.plot and scenario.trials > 20_000:
+        raise UsageError("--plot keeps every trial's trajectory; use --trials 20000 or fewer with it")
+    result = simulate(args.method, scenario, trajectories=bool(args.plot))
+    st = result.statistics()
+    print(
+        f"{args.method}: {st.trials} trials, final state error {st.final_state_error.mean:+.4g} "
+        f"± {st.final_state_error.std:.3g}, final rate error {st.final_rate_error.mean:+.4g} "
+        f"± {st.final_rate_error.std:.3g}, cost {st.cost.mean:.5g} ± {st.cost.std:.3g}"
+        + (f", {st.diverged} diverged" if st.diverged else "")
+    )
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        _save_figure(result.plot(), args.plot)
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------ compare
+
+
+def _add_compare(sub) -> None:
+    p = sub.add_parser(
+        "compare",
+        help="Monte Carlo comparison of several methods (the paper's Table 3)",
+        description="Run methods on the same Monte Carlo draws and print their figures of merit.",
+    )
+    p.add_argument(
+        "--methods",
+        default="pv,open_loop,rtoc,di_patch,di_patch_tuned,cli_patch",
+        help="comma-separated method names, or all (default: the paper's six)",
+    )
+    _add_scenario_options(p)
+    p.add_argument("--workers", type=_count, help="worker processes (default: all cores from 50,000 trials)")
+    p.add_argument("--json", metavar="PATH", help="write the statistics as JSON ('-' for stdout only)")
+    p.add_argument("--csv", metavar="PATH", help="write the statistics as CSV")
+    p.add_argument("--plot", metavar="PATH", help="write Figure 2 (final states with sigma ellipses)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    p.set_defaults(run=_run_compare)
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    from ctrlkit.montecarlo import compare
+
+    for name in ("json", "csv", "plot"):
+        _output(f"--{name}", getattr(args, name))
+    methods = _methods(args.methods)
+    scenario = scenario_from_args(args)
+    result = compare(methods, scenario, workers=args.workers, progress=None if not args.quiet else False)
+    if args.json == "-":
+        sys.stdout.write(result.to_json())
+    elif args.json:
+        result.to_json(args.json)
+    if args.csv:
+        result.to_csv(args.csv)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        _save_figure(result.plot(), args.plot)
+    if not args.quiet and args.json != "-":
+        print(result.table())
+        print(f"({scenario.trials} trials per method, seed {scenario.seed}, {result.elapsed:.2f} s)")
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------------------- reproduce
+
+
+def _add_reproduce(sub) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="re-run the paper's experiment and report, cell by cell, what reproduces",
+        description="Run the paper's Monte Carlo (Tables 2 and 3, Figure 2) and compare with its numbers.",
+    )
+    p.add_argument(
+        "--trials", type=_count, default=1000, help="trials per method (default 1000, the paper's)"
+    )
+    p.add_argument("--seed", type=_count, default=0, help="random seed (default 0)")
+    p.add_argument("--out", default="reproduction", help="output folder (default: reproduction/)")
+    p.add_argument("--workers", type=_count, help="worker processes (default: all cores from 50,000 trials)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_run_reproduce)
+
+
+def _run_reproduce(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ctrlkit.montecarlo import compare, compare_rtoc_solvers
+    from ctrlkit.paper import TABLE2, reproduction_report
+    from ctrlkit.scenario import Scenario
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {str(out)!r} exists and is not a folder")
+    if not out.parent.is_dir():
+        raise UsageError(f"--out: the folder {str(out.parent)!r} does not exist")
+    scenario = Scenario(trials=args.trials, seed=args.seed)
+    progress = False if args.quiet else None
+    table3 = compare(scenario=scenario, workers=args.workers, progress=progress)
+    table2 = compare_rtoc_solvers(scenario, workers=args.workers, progress=progress)
+    report = reproduction_report(table3)
+    report2 = reproduction_report(table2, {"rtoc[pinv]": TABLE2["pinv"]}, title="Table 2 (RTOC, pinv column)")
+    figure = table3.plot()
+
+    out.mkdir(exist_ok=True)
+    table3.to_json(out / "table3.json")
+    table3.to_csv(out / "table3.csv")
+    table2.to_csv(out / "table2.csv")
+    _save_figure(figure, str(out / "figure2.png"))
+    markdown = report.to_markdown() + "\n" + _table2_markdown(table2, report2)
+    _io.write_text(out / "report.md", markdown)
+
+    print("Table 3, measured:")
+    print(table3.table())
+    print()
+    print("Paper vs measured:")
+    print(report.table())
+    print()
+    print("Table 2 (RTOC by solver), measured:")
+    print(table2.table())
+    print()
+    print(f"wrote {', '.join(str(out / n) for n in _REPRODUCE_FILES)}")
+    return EXIT_OK
+
+
+_REPRODUCE_FILES = ("table3.json", "table3.csv", "table2.csv", "figure2.png", "report.md")
+
+
+def _table2_markdown(table2, report2) -> str:
+    lines = [
+        "# Table 2: RTOC by solver",
+        "",
+        "The same Monte Carlo draws under each solver of [T] p = b (ctrlkit's, not MATLAB's):",
+        "",
+        "```",
+        table2.table(),
+        "```",
+        "",
+        "The paper ran Table 2 with h = 0.001 s and re-planned every 0.01 s, a multi-rate set-up this model "
+        "(one step for both) does not have; its pinv column is compared below with ours at h = 0.01 s. Its "
+        "'1/[T]' column has no counterpart: MATLAB's 1/[T] is not a solve of [T] p = b.",
+        "",
+    ]
+    body = report2.to_markdown().split("\n", 1)[1]
+    return "\n".join(lines) + body
+
+
 # ------------------------------------------------------------------------------------------------ main
 
 
@@ -130,6 +397,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _add_design(sub)
+    _add_simulate(sub)
+    _add_compare(sub)
+    _add_reproduce(sub)
     return parser
 
 

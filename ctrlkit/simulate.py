@@ -123,7 +123,7 @@ def simulate(
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     controller = make_controller(method, scenario)
-    chunks = _chunks(scenario.trials, chunk_blocks)
+    chunks = _engine.chunk_ranges(scenario.trials, chunk_blocks)
     runs, inertias = [], []
     for blocks in chunks:
         draws = _engine.draw_blocks(scenario, blocks)
@@ -160,10 +160,3 @@ def warn_diverged(method: str, count: int, trials: int) -> None:
             DivergenceWarning,
             stacklevel=3,
         )
-
-
-def _chunks(trials: int, chunk_blocks: int) -> list[range]:
-    if isinstance(chunk_blocks, bool) or not isinstance(chunk_blocks, int) or chunk_blocks < 1:
-        raise ValueError(f"chunk_blocks must be an integer >= 1, got {chunk_blocks!r}")
-    nblocks = len(_engine.block_sizes(trials))
-    return [range(b, min(b + chunk_blocks, nblocks)) for b in range(0, nblocks, chunk_blocks)]

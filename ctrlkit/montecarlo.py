@@ -1,0 +1,292 @@
+"""The Monte Carlo comparison of control methods: :func:`compare` and its :class:`ComparisonResult`.
+
+Common random numbers: every method of one comparison flies the same vehicles (the same inertia draws) through
+the same sensor noise. The comparison is fair, and differences between methods have less variance than with
+independent draws. Results depend only on the scenario: the same seed gives bitwise-identical statistics,
+whatever the chunk size or the number of worker processes (see ``ctrlkit._engine``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ctrlkit import _engine, _io
+from ctrlkit._stats import METRICS, Accumulator, MethodStatistics
+from ctrlkit.controllers import ALL_METHODS, METHODS, Controller, make_controller
+from ctrlkit.optimal import RTOC_SOLVERS
+from ctrlkit.scenario import Scenario
+from ctrlkit.simulate import warn_diverged
+
+__all__ = ["ComparisonResult", "compare", "compare_rtoc_solvers"]
+
+#: Per-trial final states are kept for the scatter of Figure 2 up to this many trials; beyond it only the
+#: statistics (and covariance ellipses) are.
+KEEP_SAMPLES_UP_TO = 200_000
+#: Runs with at least this many trials use every core by default.
+PARALLEL_FROM = 50_000
+
+#: Row labels of the paper's Table 3, in its order.
+TABLE_ROWS = (
+    ("final_state_error", "mean", "mean final state error"),
+    ("final_state_error", "std", "std final state error"),
+    ("final_rate_error", "mean", "mean final rate error"),
+    ("final_rate_error", "std", "std final rate error"),
+    ("cost", "mean", "mean cost J"),
+    ("cost", "std", "std cost J"),
+)
+
+
+@dataclass(frozen=True, eq=False)
+class ComparisonResult:
+    """The outcome of :func:`compare`.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The setting every method ran in.
+    statistics : dict of str to MethodStatistics
+        Per method: mean and standard deviation (ddof = 1) of the final state error, final rate error and
+        cost, over the trials that did not diverge.
+    samples : dict of str to ndarray (trials, 3), or None
+        Per-trial (final state error, final rate error, cost), kept for up to 200,000 trials.
+    elapsed : float
+        Wall time of the run, in seconds.
+    """
+
+    scenario: Scenario
+    statistics: dict[str, MethodStatistics]
+    samples: dict[str, NDArray[np.float64]] | None = field(default=None, repr=False)
+    elapsed: float = field(default=0.0, repr=False)
+
+    @property
+    def methods(self) -> tuple[str, ...]:
+        """The methods' labels, in the order they were given."""
+        return tuple(self.statistics)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"scenario": {...every knob, gains included}, "methods": {name: {metric: {mean, std}}}}``.
+
+        Each method also carries ``"trials"`` (counted) and ``"diverged"`` (left out).
+        """
+        methods = {}
+        for name, st in self.statistics.items():
+            methods[name] = {**st.to_dict(), "trials": st.trials, "diverged": st.diverged}
+        return {"scenario": self.scenario.to_dict(), "methods": methods}
+
+    def to_json(self, path: str | os.PathLike | None = None) -> str:
+        """The :meth:`to_dict` document as JSON; written atomically to ``path`` when given."""
+        text = json.dumps(self.to_dict(), indent=2, allow_nan=True) + "\n"
+        if path is not None:
+            _io.write_text(_io.check_writable("path", path), text)
+        return text
+
+    def to_csv(self, path: str | os.PathLike | None = None) -> str:
+        """One row per method: ``method, <metric>_mean, <metric>_std, ..., trials, diverged``."""
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(
+            ["method", *(f"{m}_{s}" for m in METRICS for s in ("mean", "std")), "trials", "diverged"]
+        )
+        for name, st in self.statistics.items():
+            values = [repr(float(getattr(st[m], s))) for m in METRICS for s in ("mean", "std")]
+            writer.writerow([name, *values, st.trials, st.diverged])
+        if path is not None:
+            _io.write_text(_io.check_writable("path", path), buf.getvalue())
+        return buf.getvalue()
+
+    def to_pandas(self):
+        """The statistics as a pandas DataFrame, one row per method (needs the ``pandas`` extra)."""
+        try:
+            import pandas as pd
+        except ImportError:  # pragma: no cover - depends on the environment
+            raise ImportError("to_pandas needs pandas: python -m pip install 'ctrlkit[pandas]'") from None
+        frame = pd.read_csv(io.StringIO(self.to_csv()), index_col="method")
+        return frame
+
+    def table(self, digits: int = 4) -> str:
+        """The figures of merit laid out like the paper's Table 3: rows of merit, one column per method."""
+        width = max(12, *(len(n) for n in self.methods)) + 2
+        head = "figure of merit".ljust(24) + "".join(n.rjust(width) for n in self.methods)
+        lines = [head, "-" * len(head)]
+        for metric, stat, label in TABLE_ROWS:
+            cells = [f"{getattr(self.statistics[n][metric], stat):.{digits}g}" for n in self.methods]
+            lines.append(label.ljust(24) + "".join(c.rjust(width) for c in cells))
+        diverged = [self.statistics[n].diverged for n in self.methods]
+        lines.append(
+            "trials".ljust(24) + "".join(str(self.statistics[n].trials).rjust(width) for n in self.methods)
+        )
+        if any(diverged):
+            lines.append("diverged".ljust(24) + "".join(str(d).rjust(width) for d in diverged))
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.table()
+
+    def plot(self, fig=None):
+        """The paper's Figure 2: final state against final rate, with 1, 2 and 3 sigma ellipses."""
+        from ctrlkit.plotting import plot_final_states
+
+        return plot_final_states(self, fig=fig)
+
+
+def compare(
+    methods: Sequence[str | Controller] | Mapping[str, str | Controller] | str = METHODS,
+    scenario: Scenario | None = None,
+    *,
+    workers: int | None = None,
+    chunk_blocks: int = 16,
+    progress: bool | None = None,
+    keep_samples: bool | None = None,
+) -> ComparisonResult:
+    """Run several methods on the same Monte Carlo draws and gather their figures of merit.
+
+    Parameters
+    ----------
+    methods : sequence or mapping, default the paper's six
+        Method names (see :data:`ctrlkit.ALL_METHODS`), ``"all"``, controller instances, or a mapping from
+        labels to either.
+    scenario : Scenario, optional
+        The setting; the paper's by default.
+    workers : int, optional
+        Worker processes. Default: every core for runs of 50,000 trials or more, one below. The result
+        does not depend on it.
+    chunk_blocks : int, default 16
+        Random-number blocks (of 1024 trials) simulated at once; memory and speed only.
+    progress : bool, optional
+        Show a progress bar on stderr. Default: when stderr is a terminal; it appears only for runs
+        longer than about a second.
+    keep_samples : bool, optional
+        Keep per-trial results for Figure 2's scatter. Default: up to 200,000 trials.
+
+    Returns
+    -------
+    ComparisonResult
+
+    Examples
+    --------
+    >>> res = compare(["pv", "cli_patch"], Scenario(trials=200))
+    >>> res.methods
+    ('pv', 'cli_patch')
+    >>> round(res.statistics["cli_patch"].cost.mean, 1)
+    6.7
+    """
+    scenario = Scenario() if scenario is None else scenario
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    controllers = _controllers(methods, scenario)
+    keep = scenario.trials <= KEEP_SAMPLES_UP_TO if keep_samples is None else bool(keep_samples)
+    chunks = _engine.chunk_ranges(scenario.trials, chunk_blocks)
+    workers = _workers(workers, scenario.trials, len(chunks))
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+
+    start = time.perf_counter()
+    outputs = _run_chunks(scenario, controllers, chunks, keep, workers, show)
+    statistics, samples = {}, {} if keep else None
+    for label in controllers:
+        acc = Accumulator.empty(len(METRICS))
+        for out in outputs:
+            for block_acc in out[label][0]:
+                acc = acc.merge(block_acc)
+        statistics[label] = MethodStatistics.from_accumulator(label, acc)
+        warn_diverged(label, acc.excluded, scenario.trials)
+        if keep:
+            samples[label] = np.concatenate([out[label][1] for out in outputs])
+    return ComparisonResult(scenario, statistics, samples, time.perf_counter() - start)
+
+
+def compare_rtoc_solvers(scenario: Scenario | None = None, **kwargs) -> ComparisonResult:
+    """The paper's Table 2: RTOC's figures of merit under each solver, on the same Monte Carlo draws.
+
+    Columns are labelled ``rtoc[pinv]``, ``rtoc[solve]``, ``rtoc[lstsq]`` and ``rtoc[analytic]``. Keyword
+    arguments go to :func:`compare`.
+    """
+    scenario = Scenario() if scenario is None else scenario
+    methods = {f"rtoc[{s}]": make_controller("rtoc", scenario.replace(rtoc_solver=s)) for s in RTOC_SOLVERS}
+    return compare(methods, scenario, **kwargs)
+
+
+def _controllers(methods, scenario: Scenario) -> dict[str, Controller]:
+    if isinstance(methods, str):
+        methods = ALL_METHODS if methods == "all" else [methods]
+    if isinstance(methods, Mapping):
+        items = list(methods.items())
+    else:
+        items = [(m.name if isinstance(m, Controller) else m, m) for m in methods]
+    if not items:
+        raise ValueError("methods is empty; give at least one method, e.g. 'pv'")
+    labels = [label for label, _ in items]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"methods has repeated labels: {labels}; use a mapping to label them apart")
+    return {label: make_controller(m, scenario) for label, m in items}
+
+
+def _workers(workers: int | None, trials: int, nchunks: int) -> int:
+    if workers is None:
+        workers = (os.cpu_count() or 1) if trials >= PARALLEL_FROM else 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    return max(1, min(workers, nchunks))
+
+
+def _run_chunk(scenario: Scenario, controllers: dict[str, Controller], blocks: range, keep: bool):
+    """Integrate every controller on one chunk's draws; per-block accumulators (and samples) per label."""
+    draws = _engine.draw_blocks(scenario, blocks)
+    sizes = _engine.block_sizes(scenario.trials)
+    out = {}
+    for label, ctrl in controllers.items():
+        run = _engine.integrate(ctrl, scenario, draws)
+        samples = np.column_stack([run.final_state_error, run.final_rate_error, run.cost])
+        accs, start = [], 0
+        for b in blocks:
+            sl = slice(start, start + sizes[b])
+            accs.append(Accumulator.from_samples(samples[sl], ~run.diverged[sl]))
+            start += sizes[b]
+        out[label] = (accs, samples if keep else None)
+    return out
+
+
+def _run_chunks(scenario, controllers, chunks, keep, workers, show):
+    from tqdm.auto import tqdm
+
+    bar = tqdm(
+        total=scenario.trials,
+        unit="trial",
+        desc=f"{len(controllers)} methods",
+        disable=not show,
+        delay=1.0,  # only runs longer than about a second show a bar
+        file=sys.stderr,
+        leave=False,
+    )
+    sizes = _engine.block_sizes(scenario.trials)
+    outputs = []
+    try:
+        if workers == 1:
+            for blocks in chunks:
+                outputs.append(_run_chunk(scenario, controllers, blocks, keep))
+                bar.update(sum(sizes[b] for b in blocks))
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = [pool.submit(_run_chunk, scenario, controllers, b, keep) for b in chunks]
+                try:
+                    for blocks, fut in zip(chunks, futures, strict=True):
+                        outputs.append(fut.result())  # in chunk order: the merge order is fixed
+                        bar.update(sum(sizes[b] for b in blocks))
+                except BaseException:
+                    for fut in futures:
+                        fut.cancel()
+                    raise
+    finally:
+        bar.close()
+    return outputs
