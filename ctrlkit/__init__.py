@@ -4,6 +4,7 @@ The public surface is what this module exports; everything in a module whose nam
 underscore is private.
 """
 
+from ctrlkit import paper, plotting
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
     ALL_METHODS,
@@ -24,7 +25,7 @@ from ctrlkit.filters import (
     double_integrator_filter,
     nominal_response,
 )
-from ctrlkit.montecarlo import ComparisonResult, compare, compare_rtoc_solvers
+from ctrlkit.montecarlo import ComparisonResult, compare, compare_rtoc_solvers, sweep
 from ctrlkit.optimal import (
     RTOC_SOLVERS,
     MinEnergyPlan,
@@ -73,6 +74,8 @@ __all__ = [
     "make_controller",
     "min_energy_plan",
     "nominal_response",
+    "paper",
+    "plotting",
     "pv_closed_loop",
     "pv_loop",
     "rtoc_determinant",
@@ -80,4 +83,5 @@ __all__ = [
     "simulate",
     "solve_rtoc",
     "spec_from_gains",
+    "sweep",
 ]

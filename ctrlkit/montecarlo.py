@@ -29,7 +29,7 @@ from ctrlkit.optimal import RTOC_SOLVERS
 from ctrlkit.scenario import Scenario
 from ctrlkit.simulate import warn_diverged
 
-__all__ = ["ComparisonResult", "compare", "compare_rtoc_solvers"]
+__all__ = ["ComparisonResult", "compare", "compare_rtoc_solvers", "sweep"]
 
 #: Per-trial final states are kept for the scatter of Figure 2 up to this many trials; beyond it only the
 #: statistics (and covariance ellipses) are.
@@ -217,6 +217,27 @@ def compare_rtoc_solvers(scenario: Scenario | None = None, **kwargs) -> Comparis
     return compare(methods, scenario, **kwargs)
 
 
+def sweep(
+    parameter: str, values: Sequence[Any], methods=METHODS, scenario: Scenario | None = None, **kwargs
+) -> dict[Any, ComparisonResult]:
+    """Run :func:`compare` once per value of one scenario field, e.g. ``sweep("noise_std", [0, 0.01])``.
+
+    Every run keeps the scenario's seed, so the same vehicles are flown at every value. Keyword arguments go
+    to :func:`compare`.
+
+    Examples
+    --------
+    >>> runs = sweep("noise_std", [0.0, 0.02], ["pv"], Scenario(trials=50))
+    >>> sorted(runs)
+    [0.0, 0.02]
+    """
+    scenario = Scenario() if scenario is None else scenario
+    if parameter not in Scenario.__dataclass_fields__:
+        raise ValueError(f"parameter must be a Scenario field, got {parameter!r}")
+    kwargs.setdefault("progress", False)
+    return {value: compare(methods, scenario.replace(**{parameter: value}), **kwargs) for value in values}
+
+
 def _controllers(methods, scenario: Scenario) -> dict[str, Controller]:
     if isinstance(methods, str):
         methods = ALL_METHODS if methods == "all" else [methods]
@@ -258,7 +279,7 @@ def _run_chunk(scenario: Scenario, controllers: dict[str, Controller], blocks: r
 
 
 def _run_chunks(scenario, controllers, chunks, keep, workers, show):
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     bar = tqdm(
         total=scenario.trials,

@@ -10,7 +10,16 @@ if TYPE_CHECKING:
     from ctrlkit.montecarlo import ComparisonResult
     from ctrlkit.simulate import SimulationResult
 
-__all__ = ["PAPER_TITLES", "covariance_ellipse", "plot_final_states", "plot_time_response"]
+__all__ = [
+    "PAPER_TITLES",
+    "covariance_ellipse",
+    "plot_final_states",
+    "plot_patch_tracking",
+    "plot_plan",
+    "plot_step_responses",
+    "plot_sweep",
+    "plot_time_response",
+]
 
 
 def _pyplot():
@@ -136,4 +145,107 @@ def plot_final_states(result: ComparisonResult, fig=None, sigmas=(1, 2, 3)):
         f"Monte Carlo, n = {sc.trials}: noise σ = {sc.noise_std:g}, I = {sc.inertia:g} ± "
         f"{100 * sc.inertia_spread:g} %, RK4 h = {sc.step:g} s"
     )
+    return fig
+
+
+def plot_step_responses(designs, labels=None, ax=None, settling_band: float = 0.02):
+    """Unit step responses of P+V closed loops, with the settling band and each measured settling time.
+
+    ``designs`` is a sequence of :class:`ctrlkit.PVDesign`. Returns the figure.
+    """
+    import control as ct
+
+    plt = _pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig = ax.figure
+    labels = labels or [f"ξ = {d.damping_ratio:.2g}, ts = {d.settling_time:.3g} s" for d in designs]
+    horizon = 1.5 * max(d.settling_time for d in designs)
+    t = np.linspace(0, horizon, 2000)
+    for d, label in zip(designs, labels, strict=True):
+        resp = ct.step_response(d.closed_loop, t)
+        (line,) = ax.plot(resp.time, resp.outputs, label=label)
+        measured = d.step_info(settling_band=settling_band)
+        ax.axvline(measured.settling_time, color=line.get_color(), ls=":", lw=1)
+        ax.axvline(d.settling_time, color=line.get_color(), ls="--", lw=1)
+    ax.axhspan(
+        1 - settling_band, 1 + settling_band, color="0.85", zorder=0, label=f"±{100 * settling_band:g} % band"
+    )
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("θ / θd")
+    ax.set_title("step responses: dashed = formula ts, dotted = measured ts")
+    ax.legend(fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_plan(plan, ax=None, points: int = 201):
+    """The minimum-energy plan: θ*(t), ω*(t) and τ*(t) on three axes. Returns the figure."""
+    plt = _pyplot()
+    if ax is None:
+        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(6, 6), layout="constrained")
+    else:
+        axes = list(ax)
+        fig = axes[0].figure
+    t = np.linspace(plan.t0, plan.tf, points)
+    for axis, values, label in zip(
+        axes, (plan.angle(t), plan.rate(t), plan.torque(t)), ("θ*", "ω*", "τ*"), strict=True
+    ):
+        axis.plot(t, values)
+        axis.set_ylabel(label)
+        axis.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time t [s]")
+    kind = (
+        "fixed end point" if plan.terminal_weight is None else f"free end point, w = {plan.terminal_weight:g}"
+    )
+    axes[0].set_title(f"minimum-energy plan ({kind}), J* = {plan.cost:.4g}")
+    return fig
+
+
+def plot_patch_tracking(scenario, methods=("di_patch", "di_patch_tuned", "cli_patch"), ax=None):
+    """Noise-free tracking of θ* by the patching filters (``control.forced_response``): θ(t) and θ - θ*."""
+    from ctrlkit.filters import nominal_response
+
+    plt = _pyplot()
+    if ax is None:
+        fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6), layout="constrained")
+    else:
+        axes = list(ax)
+        fig = axes[0].figure
+    t = scenario.start_time + scenario.step * np.arange(scenario.steps + 1)
+    optimal = scenario.plan.angle(t)
+    axes[0].plot(t, optimal, "k--", label="θ* (the plan)")
+    for m in methods:
+        theta = nominal_response(m, scenario).outputs[0]
+        axes[0].plot(t, theta, label=PAPER_TITLES.get(m, m))
+        axes[1].plot(t, theta - optimal, label=m)
+    axes[0].set_ylabel("θ(t)")
+    axes[1].set_ylabel("θ(t) − θ*(t)")
+    axes[1].set_xlabel("time t [s]")
+    for axis in axes:
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize="small")
+    axes[0].set_title("noise-free, I = I0: which filter lets the loop fly the plan")
+    return fig
+
+
+def plot_sweep(results, parameter: str, metric: str = "final_state_error", ax=None):
+    """A figure of merit's standard deviation against a swept scenario parameter, one line per method.
+
+    ``results`` maps each parameter value to a :class:`ctrlkit.ComparisonResult` (see
+    :func:`ctrlkit.sweep`). Returns the figure.
+    """
+    plt = _pyplot()
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig = ax.figure
+    values = list(results)
+    methods = results[values[0]].methods
+    for m in methods:
+        ax.plot(values, [results[v].statistics[m][metric].std for v in values], "o-", label=m)
+    ax.set_xlabel(parameter)
+    ax.set_ylabel(f"std of {metric.replace('_', ' ')}")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
     return fig
