@@ -56,25 +56,50 @@ class Draws:
     noise: Array | None  # None when noise_std == 0
 
 
+def _generator(scenario: Scenario, block: int) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(scenario.seed, spawn_key=(block,))))
+
+
 def draw_block(scenario: Scenario, block: int, size: int) -> Draws:
     """The inertias and sensor noise of random-number block ``block`` (``size`` trials)."""
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(scenario.seed, spawn_key=(block,))))
+    draws = Draws(np.empty(size), np.empty((scenario.steps, 2, size)) if scenario.noise_std > 0 else None)
+    _fill(scenario, block, draws, slice(0, size), None)
+    return draws
+
+
+def _fill(scenario: Scenario, block: int, draws: Draws, where: slice, scratch: Array | None) -> None:
+    """Draw block ``block`` into ``draws[where]``: first its inertias, then its noise, step by step."""
+    rng = _generator(scenario, block)
     i0, spread = scenario.inertia, scenario.inertia_spread
-    inertia = rng.uniform(i0 * (1 - spread), i0 * (1 + spread), size)
-    noise = None
-    if scenario.noise_std > 0:
-        noise = rng.standard_normal((scenario.steps, 2, size))
-        noise *= scenario.noise_std
-    return Draws(inertia, noise)
+    lo, hi = i0 * (1 - spread), i0 * (1 + spread)
+    size = where.stop - where.start
+    draws.inertia[where] = lo + (hi - lo) * rng.random(size)
+    if draws.noise is not None:
+        if scratch is None or scratch.shape[2] != size:
+            scratch = np.empty((scenario.steps, 2, size))
+        rng.standard_normal(out=scratch)
+        np.multiply(scratch, scenario.noise_std, out=draws.noise[:, :, where])
 
 
-def draw_blocks(scenario: Scenario, blocks: Sequence[int]) -> Draws:
-    """The draws of several consecutive blocks, concatenated along the trial axis."""
+def draw_blocks(scenario: Scenario, blocks: Sequence[int], reuse: Draws | None = None) -> Draws:
+    """The draws of consecutive blocks side by side along the trial axis.
+
+    ``reuse``: an earlier result of the same shape, whose arrays are overwritten instead of allocated anew
+    (fresh memory for a (steps, 2, trials) array costs more page faults than drawing into warm memory).
+    """
     sizes = block_sizes(scenario.trials)
-    parts = [draw_block(scenario, b, sizes[b]) for b in blocks]
-    inertia = np.concatenate([p.inertia for p in parts])
-    noise = None if parts[0].noise is None else np.concatenate([p.noise for p in parts], axis=2)
-    return Draws(inertia, noise)
+    m = sum(sizes[b] for b in blocks)
+    noisy = scenario.noise_std > 0
+    if reuse is not None and reuse.inertia.shape == (m,) and (reuse.noise is not None) == noisy:
+        draws = reuse
+    else:
+        draws = Draws(np.empty(m), np.empty((scenario.steps, 2, m)) if noisy else None)
+    scratch = np.empty((scenario.steps, 2, RNG_BLOCK)) if noisy else None
+    start = 0
+    for b in blocks:
+        _fill(scenario, b, draws, slice(start, start + sizes[b]), scratch)
+        start += sizes[b]
+    return draws
 
 
 @dataclass
@@ -91,9 +116,14 @@ class Run:
 
 
 def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajectories: bool = False) -> Run:
-    """Integrate ``controller`` on the plant for every trial of ``draws``; see the module docstring."""
+    """Integrate ``controller`` on the plant for every trial of ``draws``; see the module docstring.
+
+    The RK4 stages of the double integrator are written out: with ``theta' = omega`` the classic update
+    ``theta + h/6 (omega + 2 omega_2 + 2 omega_3 + omega_4)`` is ``theta + h omega + h^2/6 (a1 + a2 + a3)``,
+    the same formula in fewer operations. Only the sensed stage states are formed for the controller.
+    """
     n, h = scenario.steps, scenario.step
-    half, sixth = h / 2, h / 6
+    half, sixth, h2_6, h_12 = h / 2, h / 6, h * h / 6, h / 12
     t0 = scenario.start_time
     m = draws.inertia.shape[0]
     inv_inertia = 1.0 / draws.inertia
@@ -101,33 +131,41 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
     theta = np.full(m, scenario.theta0)
     omega = np.full(m, scenario.omega0)
     cost = np.zeros(m)
-    zero = np.zeros(m)
     if trajectories:
         th_rec, om_rec, tau_rec = np.empty((m, n + 1)), np.empty((m, n + 1)), np.empty((m, n))
         th_rec[:, 0], om_rec[:, 0] = theta, omega
-    torque = controller.torque
+    torque, sample, noise = controller.torque, controller.sample, draws.noise
     with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
         for k in range(n):
             t = t0 + k * h
-            n_th, n_om = (zero, zero) if draws.noise is None else (draws.noise[k, 0], draws.noise[k, 1])
-            held = controller.sample(t, theta + n_th, omega + n_om)
-            tau1 = torque(t, theta + n_th, omega + n_om, held)
+            if noise is None:
+                n_om = 0.0
+                th_hat, om_hat = theta, omega
+            else:
+                n_om = noise[k, 1]
+                th_hat, om_hat = theta + noise[k, 0], omega + n_om
+            held = sample(t, th_hat, om_hat)
+            tau1 = torque(t, th_hat, om_hat, held)
             a1 = tau1 * inv_inertia
-            th2, om2 = theta + half * omega, omega + half * a1
-            tau2 = torque(t + half, th2 + n_th, om2 + n_om, held) if continuous else tau1
-            a2 = tau2 * inv_inertia
-            th3, om3 = theta + half * om2, omega + half * a2
-            tau3 = torque(t + half, th3 + n_th, om3 + n_om, held) if continuous else tau1
-            a3 = tau3 * inv_inertia
-            th4, om4 = theta + h * om3, omega + h * a3
-            tau4 = torque(t + h, th4 + n_th, om4 + n_om, held) if continuous else tau1
-            a4 = tau4 * inv_inertia
+            if continuous:
+                om2 = omega + half * a1
+                tau2 = torque(t + half, th_hat + half * omega, om2 + n_om, held)
+                a2 = tau2 * inv_inertia
+                om3 = omega + half * a2
+                tau3 = torque(t + half, th_hat + half * om2, om3 + n_om, held)
+                a3 = tau3 * inv_inertia
+                tau4 = torque(t + h, th_hat + h * om3, omega + h * a3 + n_om, held)
+                a4 = tau4 * inv_inertia
+                mid = a2 + a3
+                theta = theta + h * omega + h2_6 * (a1 + mid)
+                omega = omega + sixth * (a1 + a4 + 2 * mid)
+                cost = cost + h_12 * (tau1 * tau1 + tau4 * tau4 + 2 * (tau2 * tau2 + tau3 * tau3))
+            else:  # the control is held over the step: RK4 is exact for a constant acceleration
+                theta = theta + h * omega + (h * half) * a1
+                omega = omega + h * a1
+                cost = cost + half * (tau1 * tau1)
             if trajectories:
                 tau_rec[:, k] = tau1
-            theta = theta + sixth * (omega + 2 * om2 + 2 * om3 + om4)
-            omega = omega + sixth * (a1 + 2 * a2 + 2 * a3 + a4)
-            cost = cost + sixth * 0.5 * (tau1 * tau1 + 2 * (tau2 * tau2) + 2 * (tau3 * tau3) + tau4 * tau4)
-            if trajectories:
                 th_rec[:, k + 1], om_rec[:, k + 1] = theta, omega
         diverged = ~(np.isfinite(theta) & np.isfinite(omega) & np.isfinite(cost))
         diverged |= np.abs(theta) > DIVERGENCE_LIMIT

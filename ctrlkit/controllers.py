@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctrlkit import _validation as v
-from ctrlkit.optimal import MinEnergyPlan, rtoc_determinant, solve_rtoc
+from ctrlkit.optimal import MinEnergyPlan, replan, rtoc_determinant
 from ctrlkit.scenario import Scenario
 
 __all__ = [
@@ -104,16 +104,14 @@ class OpenLoop(Controller):
 
 
 def _replan(
-    plan: MinEnergyPlan, solver: str, det_threshold: float, t: float, theta_hat: Array, omega_hat: Array
-) -> Array | None:
-    """RTOC's re-plan at step start ``t``: p = (c1..c4) per trial, or None once ``|det T| < threshold``
-    (the paper's Figure A6 switch to the open-loop plan)."""
+    plan: MinEnergyPlan, solver: str, det_threshold: float, t: float, theta_hat, omega_hat, rows: int
+) -> tuple | None:
+    """RTOC's re-plan at step start ``t``: the first ``rows`` of p = (c1..c4) per trial, or None once
+    ``|det T| < threshold`` (the paper's Figure A6 switch to the open-loop plan)."""
     s = t - plan.t0
     if abs(rtoc_determinant(s, plan.horizon)) < det_threshold or s >= plan.horizon:
         return None
-    b = np.empty((theta_hat.shape[0], 4))
-    b[:, 0], b[:, 1], b[:, 2], b[:, 3] = theta_hat, omega_hat, plan.thetaf, plan.omegaf
-    return solve_rtoc(s, plan.horizon, b, solver=solver)
+    return replan(s, plan.horizon, theta_hat, omega_hat, plan.thetaf, plan.omegaf, solver, rows)
 
 
 @final
@@ -134,13 +132,18 @@ class RTOC(Controller):
         return cls(scenario.plan, scenario.rtoc_solver, scenario.det_threshold)
 
     def sample(self, t, theta_hat, omega_hat):
-        return _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat)
+        p = _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat, rows=2)
+        if p is None:
+            return None
+        c1, c2 = p
+        i0 = self.plan.inertia
+        return i0 * c1, i0 * c2  # tau(s) = I0*c1*s - I0*c2
 
     def torque(self, t, theta_hat, omega_hat, held):
         if held is None:
             return self.plan.torque(t)
-        s = t - self.plan.t0
-        return self.plan.inertia * (held[:, 0] * s - held[:, 1])
+        slope, offset = held
+        return slope * (t - self.plan.t0) - offset
 
 
 @final
@@ -226,20 +229,27 @@ class RTOCCLIPatch(Controller):
         return cls(*scenario.gains, scenario.plan, scenario.rtoc_solver, scenario.det_threshold)
 
     def sample(self, t, theta_hat, omega_hat):
-        return _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat)
+        p = _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat, rows=4)
+        if p is None:
+            return None
+        # KP*theta_d = KP*theta_p + KV*omega_p + tau_p is a cubic in s; its coefficients, per trial:
+        c1, c2, c3, c4 = p
+        kp, kv, i0 = self.kp, self.kv, self.plan.inertia
+        return (
+            (kp / 6) * c1,
+            (kv / 2) * c1 - (kp / 2) * c2,
+            kp * c3 - kv * c2 + i0 * c1,
+            kp * c4 + kv * c3 - i0 * c2,
+        )
 
     def torque(self, t, theta_hat, omega_hat, held):
         if held is None:
             p = self.plan
             theta_d = _cli_reference(self.kp, self.kv, p.angle(t), p.rate(t), p.torque(t))
-        else:
-            s = t - self.plan.t0
-            c1, c2, c3, c4 = held[:, 0], held[:, 1], held[:, 2], held[:, 3]
-            angle = c1 * (s**3 / 6) - c2 * (s**2 / 2) + c3 * s + c4
-            rate = c1 * (s**2 / 2) - c2 * s + c3
-            torque = self.plan.inertia * (c1 * s - c2)
-            theta_d = _cli_reference(self.kp, self.kv, angle, rate, torque)
-        return _pv_torque(self.kp, self.kv, theta_d, theta_hat, omega_hat)
+            return _pv_torque(self.kp, self.kv, theta_d, theta_hat, omega_hat)
+        d3, d2, d1, d0 = held
+        s = t - self.plan.t0
+        return ((d3 * s + d2) * s + d1) * s + d0 - self.kp * theta_hat - self.kv * omega_hat
 
 
 _CLASSES: dict[str, type[Controller]] = {

@@ -11,12 +11,18 @@ tracks (paper, sec. 2.3):
 
 from __future__ import annotations
 
-import control as ct
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ctrlkit import _validation as v
 from ctrlkit.plant import double_integrator, pv_loop
 from ctrlkit.scenario import Scenario
+
+# python-control is imported where it is used: it takes about a second to import (it brings scipy.signal
+# and matplotlib), and the simulation path never needs it.
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = [
     "NOMINAL_METHODS",
@@ -40,6 +46,8 @@ def double_integrator_filter(inertia: float = 1.0) -> ct.TransferFunction:
     >>> print(f.num[0][0], f.den[0][0])
     [1.] [2. 0. 0.]
     """
+    import control as ct
+
     inertia = v.positive("inertia", inertia)
     return ct.tf([1.0], [inertia, 0.0, 0.0], inputs="tau", outputs="theta_d", name="di_filter")
 
@@ -53,6 +61,8 @@ def control_law_inversion_filter(kp: float, kv: float, inertia: float = 1.0) -> 
     >>> print(f.num[0][0], f.den[0][0])
     [  1.  15. 120.] [120.   0.   0.]
     """
+    import control as ct
+
     kp, kv = v.positive("kp", kp), v.nonnegative("kv", kv)
     inertia = v.positive("inertia", inertia)
     return ct.tf(
@@ -67,6 +77,8 @@ def reference(method: str, scenario: Scenario, timepts=None) -> np.ndarray:
     initial state (theta0, omega0), which a transfer function cannot carry, is added in closed form:
     ``theta0 + omega0*(t - t0)`` for the double integrator, plus ``KV*omega0/KP`` for the inversion filter.
     """
+    import control as ct
+
     t = _timepts(scenario, timepts)
     kp, kv = scenario.gains
     if method == "pv":
@@ -107,6 +119,8 @@ def nominal_response(method: str, scenario: Scenario | None = None, timepts=None
     >>> bool(abs(resp.outputs[0, -1] - 1.0) < 1e-4 and abs(resp.outputs[1, -1]) < 1e-3)
     True
     """
+    import control as ct
+
     scenario = Scenario() if scenario is None else scenario
     if method not in NOMINAL_METHODS:
         raise ValueError(

@@ -232,13 +232,23 @@ def solve_rtoc(s: float, horizon: float, b: ArrayLike, solver: str = "pinv") -> 
     b = np.asarray(b, dtype=float)
     if b.shape[-1:] != (4,) or b.ndim > 2:
         raise ValueError(f"b must have shape (4,) or (n, 4), got shape {b.shape}")
+    p = replan(s, horizon, b[..., 0], b[..., 1], b[..., 2], b[..., 3], solver)
+    return np.stack(np.broadcast_arrays(*p), axis=-1) + 0.0  # + 0.0: no negative zeros
+
+
+def replan(s: float, horizon: float, theta, omega, thetaf, omegaf, solver: str = "pinv", rows: int = 4):
+    """The first ``rows`` of ``p = (c1, c2, c3, c4)`` re-planned at ``s``, as separate arrays (no checks).
+
+    The engine's inner loop: a matrix solver's operator is applied elementwise, so that each trial's p is
+    computed by the same multiply-adds whatever the batch size (a BLAS product may block, and so round,
+    differently for different sizes); RTOC itself needs only c1 and c2.
+    """
     if solver == "analytic":
-        p = _gen.rtoc_coefficients(s, horizon, b[..., 0], b[..., 1], b[..., 2], b[..., 3])
-        return np.stack(np.broadcast_arrays(*p), axis=-1) + 0.0  # + 0.0: no negative zeros
+        return _gen.rtoc_coefficients(s, horizon, theta, omega, thetaf, omegaf)[:rows]
     op = rtoc_operator(s, horizon, solver)
-    # p = op @ b, written out elementwise: each trial's p is computed by the same four multiply-adds
-    # whatever the batch size (a BLAS product may block and round differently for different sizes)
-    return b[..., 0:1] * op[:, 0] + b[..., 1:2] * op[:, 1] + b[..., 2:3] * op[:, 2] + b[..., 3:4] * op[:, 3]
+    return tuple(
+        op[i, 0] * theta + op[i, 1] * omega + (op[i, 2] * thetaf + op[i, 3] * omegaf) for i in range(rows)
+    )
 
 
 def rtoc_operator(s: float, horizon: float, solver: str = "pinv") -> NDArray[np.float64]:

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
-import control as ct
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ctrlkit import _validation as v
+
+# python-control is imported where it is used: it takes about a second to import (it brings scipy.signal
+# and matplotlib), and the simulation path never needs it.
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = ["double_integrator", "pv_law", "pv_loop"]
 
@@ -22,6 +28,8 @@ def double_integrator(inertia: float = 1.0, *, torque_output: bool = False) -> c
     >>> sys.input_labels, sys.output_labels
     (['tau'], ['theta', 'omega'])
     """
+    import control as ct
+
     inertia = v.positive("inertia", inertia)
     c, d = np.eye(2), np.zeros((2, 1))
     outputs = ["theta", "omega"]
@@ -42,6 +50,8 @@ def double_integrator(inertia: float = 1.0, *, torque_output: bool = False) -> c
 
 def pv_law(kp: float, kv: float) -> ct.StateSpace:
     """The P+V law ``tau = KP*(theta_d - theta) - KV*omega`` (paper, eq. 21) as a static system."""
+    import control as ct
+
     kp, kv = v.nonnegative("kp", kp), v.nonnegative("kv", kv)
     return ct.ss(
         np.zeros((0, 0)),
@@ -65,6 +75,8 @@ def pv_loop(kp: float, kv: float, inertia: float = 1.0) -> ct.StateSpace:
     >>> loop.input_labels, loop.output_labels
     (['theta_d'], ['theta', 'omega', 'tau'])
     """
+    import control as ct
+
     return ct.interconnect(
         [double_integrator(inertia), pv_law(kp, kv)],
         inputs=["theta_d"],

@@ -15,13 +15,19 @@ keeps the paper's default, makes ``R`` a parameter, and reports next to the form
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control as ct
 import numpy as np
 
 from ctrlkit import _validation as v
+
+# python-control is imported where it is used: it takes about a second to import (it brings scipy.signal
+# and matplotlib), and the simulation path never needs it.
+if TYPE_CHECKING:
+    import control as ct
 
 __all__ = [
     "PVDesign",
@@ -200,6 +206,8 @@ def pv_closed_loop(kp: float, kv: float, inertia: float = 1.0) -> ct.TransferFun
     >>> print(loop.num[0][0], loop.den[0][0])
     [120.] [  1.  15. 120.]
     """
+    import control as ct
+
     kp = v.positive("kp", kp)
     kv = v.nonnegative("kv", kv)
     inertia = v.positive("inertia", inertia)
@@ -221,7 +229,11 @@ class PVDesign:
     settling_time: float
     settling_rule: float
     inertia: float
-    closed_loop: ct.TransferFunction = field(repr=False, compare=False)
+
+    @functools.cached_property
+    def closed_loop(self) -> ct.TransferFunction:
+        """The closed loop ``KP/(I*s**2 + KV*s + KP)`` as a python-control ``TransferFunction``."""
+        return pv_closed_loop(self.kp, self.kv, self.inertia)
 
     def step_info(self, settling_band: float = 0.02, points: int = 40001) -> StepInfo:
         """Measure rise time (10-90 %), settling time and overshoot with ``control.step_info``.
@@ -234,6 +246,8 @@ class PVDesign:
             Samples of the step response over five formula settling times; the measured times are exact
             to within the grid spacing, reported as ``resolution``.
         """
+        import control as ct
+
         band = v.positive("settling_band", settling_band)
         n = v.integer("points", points, 100)
         horizon = 5 * max(self.settling_time, 4.0 / (self.damping_ratio * self.natural_frequency))
@@ -299,7 +313,6 @@ def design_pv(spec: SecondOrderSpec) -> PVDesign:
         settling_time=spec.settling_time,
         settling_rule=spec.settling_rule,
         inertia=spec.inertia,
-        closed_loop=pv_closed_loop(kp, kv, spec.inertia),
     )
 
 

@@ -230,3 +230,12 @@ def test_generated_module_is_up_to_date():
 def test_import_does_not_import_sympy():
     code = "import sys, ctrlkit; sys.exit('sympy' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_simulation_path_imports_neither_sympy_nor_control():
+    # python-control takes about a second to import; a Monte Carlo run does not need it
+    code = (
+        "import sys, ctrlkit; ctrlkit.compare(ctrlkit.ALL_METHODS, ctrlkit.Scenario(trials=20)); "
+        "sys.exit(('sympy' in sys.modules) + 2 * ('control' in sys.modules))"
+    )
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
