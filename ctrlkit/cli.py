@@ -276,6 +276,11 @@ def _add_compare(sub) -> None:
     p.add_argument("--json", metavar="PATH", help="write the statistics as JSON ('-' for stdout only)")
     p.add_argument("--csv", metavar="PATH", help="write the statistics as CSV")
     p.add_argument("--plot", metavar="PATH", help="write Figure 2 (final states with sigma ellipses)")
+    p.add_argument(
+        "--burden",
+        action="store_true",
+        help="also put the measured burden (µs per trial-step) in the JSON; a timing, so not reproducible",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     p.set_defaults(run=_run_compare)
 
@@ -289,9 +294,9 @@ def _run_compare(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     result = compare(methods, scenario, workers=args.workers, progress=None if not args.quiet else False)
     if args.json == "-":
-        sys.stdout.write(result.to_json())
+        sys.stdout.write(result.to_json(burden=args.burden))
     elif args.json:
-        result.to_json(args.json)
+        result.to_json(args.json, burden=args.burden)
     if args.csv:
         result.to_csv(args.csv)
     if args.plot:

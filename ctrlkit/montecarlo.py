@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import sys
 import time
@@ -63,31 +64,39 @@ class ComparisonResult:
         Per-trial (final state error, final rate error, cost), kept for up to 200,000 trials.
     elapsed : float
         Wall time of the run, in seconds.
+    burden_us : dict of str to float
+        Computational burden, measured: each method's integration time per trial and step (four control
+        evaluations and an RK4 step), in microseconds, summed over workers. A timing, so it differs from run
+        to run; :meth:`to_dict` leaves it out unless asked, so that the JSON is bitwise reproducible.
     """
 
     scenario: Scenario
     statistics: dict[str, MethodStatistics]
     samples: dict[str, NDArray[np.float64]] | None = field(default=None, repr=False)
     elapsed: float = field(default=0.0, repr=False)
+    burden_us: dict[str, float] = field(default_factory=dict, repr=False)
 
     @property
     def methods(self) -> tuple[str, ...]:
         """The methods' labels, in the order they were given."""
         return tuple(self.statistics)
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, burden: bool = False) -> dict[str, Any]:
         """``{"scenario": {...every knob, gains included}, "methods": {name: {metric: {mean, std}}}}``.
 
-        Each method also carries ``"trials"`` (counted) and ``"diverged"`` (left out).
+        Each method also carries ``"trials"`` (counted) and ``"diverged"`` (left out); with ``burden=True``
+        also ``"burden_us"``, the measured computational burden (see :attr:`burden_us`).
         """
         methods = {}
         for name, st in self.statistics.items():
             methods[name] = {**st.to_dict(), "trials": st.trials, "diverged": st.diverged}
+            if burden:
+                methods[name]["burden_us"] = self.burden_us.get(name, math.nan)
         return {"scenario": self.scenario.to_dict(), "methods": methods}
 
-    def to_json(self, path: str | os.PathLike | None = None) -> str:
+    def to_json(self, path: str | os.PathLike | None = None, burden: bool = False) -> str:
         """The :meth:`to_dict` document as JSON; written atomically to ``path`` when given."""
-        text = json.dumps(self.to_dict(), indent=2, allow_nan=True) + "\n"
+        text = json.dumps(self.to_dict(burden=burden), indent=2, allow_nan=True) + "\n"
         if path is not None:
             _io.write_text(_io.check_writable("path", path), text)
         return text
@@ -123,12 +132,16 @@ class ComparisonResult:
         for metric, stat, label in TABLE_ROWS:
             cells = [f"{getattr(self.statistics[n][metric], stat):.{digits}g}" for n in self.methods]
             lines.append(label.ljust(24) + "".join(c.rjust(width) for c in cells))
+
+        def row(label, cells):
+            lines.append(label.ljust(24) + "".join(str(c).rjust(width) for c in cells))
+
+        row("trials", [self.statistics[n].trials for n in self.methods])
         diverged = [self.statistics[n].diverged for n in self.methods]
-        lines.append(
-            "trials".ljust(24) + "".join(str(self.statistics[n].trials).rjust(width) for n in self.methods)
-        )
         if any(diverged):
-            lines.append("diverged".ljust(24) + "".join(str(d).rjust(width) for d in diverged))
+            row("diverged", diverged)
+        if self.burden_us:
+            row("burden [µs/trial-step]", [f"{self.burden_us.get(n, math.nan):.3g}" for n in self.methods])
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -193,17 +206,19 @@ def compare(
 
     start = time.perf_counter()
     outputs = _run_chunks(scenario, controllers, chunks, keep, workers, show)
-    statistics, samples = {}, {} if keep else None
+    statistics, samples, burden = {}, {} if keep else None, {}
     for label in controllers:
         acc = Accumulator.empty(len(METRICS))
         for out in outputs:
             for block_acc in out[label][0]:
                 acc = acc.merge(block_acc)
+        seconds = sum(out[label][2] for out in outputs)
+        burden[label] = 1e6 * seconds / (scenario.trials * scenario.steps)
         statistics[label] = MethodStatistics.from_accumulator(label, acc)
         warn_diverged(label, acc.excluded, scenario.trials)
         if keep:
             samples[label] = np.concatenate([out[label][1] for out in outputs])
-    return ComparisonResult(scenario, statistics, samples, time.perf_counter() - start)
+    return ComparisonResult(scenario, statistics, samples, time.perf_counter() - start, burden)
 
 
 def compare_rtoc_solvers(scenario: Scenario | None = None, **kwargs) -> ComparisonResult:
@@ -263,19 +278,26 @@ def _workers(workers: int | None, trials: int, nchunks: int) -> int:
 
 def _run_chunk(scenario: Scenario, controllers: dict[str, Controller], blocks: range, keep: bool):
     """Integrate every controller on one chunk's draws; per-block accumulators (and samples) per label."""
-    draws = _engine.draw_blocks(scenario, blocks)
+    draws = _engine.draw_blocks(scenario, blocks, reuse=_SCRATCH.get("draws"))
+    _SCRATCH["draws"] = draws
     sizes = _engine.block_sizes(scenario.trials)
     out = {}
     for label, ctrl in controllers.items():
+        start = time.perf_counter()
         run = _engine.integrate(ctrl, scenario, draws)
+        seconds = time.perf_counter() - start
         samples = np.column_stack([run.final_state_error, run.final_rate_error, run.cost])
         accs, start = [], 0
         for b in blocks:
             sl = slice(start, start + sizes[b])
             accs.append(Accumulator.from_samples(samples[sl], ~run.diverged[sl]))
             start += sizes[b]
-        out[label] = (accs, samples if keep else None)
+        out[label] = (accs, samples if keep else None, seconds)
     return out
+
+
+# The last chunk's draws, per process: the next chunk of the same size draws into them (warm memory).
+_SCRATCH: dict[str, _engine.Draws] = {}
 
 
 def _run_chunks(scenario, controllers, chunks, keep, workers, show):

@@ -1,0 +1,281 @@
+"""Measure ctrlkit's speed in one run on one machine, side by side with plain python-control.
+
+    python benchmarks/run.py [--json PATH] [--quick]
+
+1. the paper's Table 3 workload (6 methods x 1000 trials, h = 0.01), warm, best of 5;
+2. the same workload the way a python-control user would write it without ctrlkit: one
+   ``control.input_output_response`` per trial with the controller inside an ``nlsys``, timed on 30 trials
+   per method and scaled to 6000 trials; the ratio of the two;
+3. 10^6 trials of each method, each in a child process: wall time and peak memory;
+4. computational burden, the figure of merit the paper could not measure: one control evaluation for one
+   vehicle (Python floats, as on board), and the batch engine's time per trial and step;
+5. the time of ``import ctrlkit`` (in a fresh interpreter, best of 5);
+
+and the floating-point work per trial-step (counted, not estimated) against the machine's practical limit for
+numpy elementwise arithmetic. Targets (2-core machine): (1) <= 0.1 s, (2) >= 300x, (3) <= 3 s and <= 500 MB,
+(5) <= 1.0 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ctrlkit as ck
+from ctrlkit import _engine
+
+PYTHON = sys.executable
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def best_of(fn, repeats: int = 5) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+# 1 ------------------------------------------------------------------------------------------------------
+
+
+def table3_workload() -> float:
+    sc = ck.Scenario()
+    ck.compare(ck.METHODS, sc, progress=False, workers=1)  # warm: imports, caches, first allocations
+    return best_of(lambda: ck.compare(ck.METHODS, sc, progress=False, workers=1))
+
+
+# 2 ------------------------------------------------------------------------------------------------------
+
+
+def python_control_baseline(trials: int) -> dict[str, float]:
+    """Seconds per trial, per method, with one ``input_output_response`` per trial.
+
+    The controller sits inside the ``nlsys`` update function, written with scalar math as a user would; the
+    sensor noise is held over each 0.01 s step by indexing the step's draw. RTOC re-plans at every call of
+    the update function (an ODE right-hand side has no sample-and-hold), with ``numpy.linalg.pinv`` as in the
+    paper. The solver is python-control's default (scipy's RK45) on the same time grid.
+    """
+    import control as ct
+
+    sc = ck.Scenario(trials=trials)
+    kp, kv = sc.gains
+    plan = sc.plan
+    draws = _engine.draw_blocks(sc, range(1))
+    h, t0, n = sc.step, sc.start_time, sc.steps
+    timepts = t0 + h * np.arange(n + 1)
+    i0, horizon = sc.inertia, sc.horizon
+
+    def law(method, t, th, om):
+        s = t - t0
+        if method == "pv":
+            return kp * (sc.thetaf - th) - kv * om
+        if method == "open_loop":
+            return plan.torque(t)
+        if method == "rtoc":
+            if abs(ck.rtoc_determinant(s, horizon)) < sc.det_threshold:
+                return plan.torque(t)
+            p = np.linalg.pinv(ck.rtoc_matrix(s, horizon)) @ np.array([th, om, sc.thetaf, sc.omegaf])
+            return i0 * (p[0] * s - p[1])
+        if method in ("di_patch", "di_patch_tuned"):
+            gain = kp if method == "di_patch" else sc.kp_tuned
+            return gain * (plan.angle(t) - th) - kv * om
+        theta_d = plan.angle(t) + (kv * plan.rate(t) + plan.torque(t)) / kp  # cli_patch
+        return kp * (theta_d - th) - kv * om
+
+    per_trial = {}
+    for method in ck.METHODS:
+        start = time.perf_counter()
+        for i in range(trials):
+            inertia = draws.inertia[i]
+            noise = draws.noise[:, :, i]
+
+            def update(t, x, u, params, method=method, inertia=inertia, noise=noise):
+                k = min(int((t - t0) / h + 1e-9), n - 1)
+                tau = law(method, t, x[0] + noise[k, 0], x[1] + noise[k, 1])
+                return [x[1], tau / inertia, 0.5 * tau * tau]
+
+            sys_ = ct.nlsys(update, None, states=3, inputs=0, outputs=3, name=f"{method}_{i}")
+            ct.input_output_response(sys_, timepts, 0, [sc.theta0, sc.omega0, 0.0])
+        per_trial[method] = (time.perf_counter() - start) / trials
+    return per_trial
+
+
+# 3 ------------------------------------------------------------------------------------------------------
+
+CHILD = """
+import json, resource, sys, time
+import ctrlkit as ck
+method, trials = sys.argv[1], int(sys.argv[2])
+start = time.perf_counter()
+res = ck.compare([method], ck.Scenario(trials=trials), progress=False)
+wall = time.perf_counter() - start
+usage = resource.getrusage
+peak = max(usage(resource.RUSAGE_SELF).ru_maxrss, usage(resource.RUSAGE_CHILDREN).ru_maxrss)  # KiB
+st = res.statistics[method]
+print(json.dumps({"wall": wall, "peak_mb": peak / 1024, "cost_mean": st.cost.mean, "trials": st.trials}))
+"""
+
+
+def million(method: str, trials: int) -> dict[str, float]:
+    out = subprocess.run(
+        [PYTHON, "-c", CHILD, method, str(trials)], capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout)
+
+
+# 4 ------------------------------------------------------------------------------------------------------
+
+
+def scalar_burden(method: str, repeats: int = 20) -> float:
+    """Microseconds per control evaluation for one vehicle, in Python floats, over a whole manoeuvre."""
+    sc = ck.Scenario()
+    ctrl = ck.make_controller(method, sc)
+    plan = sc.plan
+    h = sc.step
+
+    def manoeuvre():
+        for k in range(sc.steps):
+            t = sc.start_time + k * h
+            th, om = plan.angle(t), plan.rate(t)
+            held = ctrl.sample(t, th, om)
+            for dt in (0.0, h / 2, h / 2, h):
+                ctrl.torque(t + dt, th, om, held)
+
+    return 1e6 * best_of(manoeuvre, repeats) / (4 * sc.steps)
+
+
+# flops --------------------------------------------------------------------------------------------------
+
+_ARITHMETIC = {np.add, np.subtract, np.multiply, np.true_divide, np.negative, np.square, np.absolute}
+
+
+class _Counting(np.ndarray):
+    """An array that counts the elementwise arithmetic done on it."""
+
+    count = 0
+
+    def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
+        args = [np.asarray(x) if isinstance(x, _Counting) else x for x in inputs]
+        if "out" in kwargs:
+            kwargs["out"] = tuple(np.asarray(x) if isinstance(x, _Counting) else x for x in kwargs["out"])
+        result = getattr(ufunc, method)(*args, **kwargs)
+        if ufunc in _ARITHMETIC and method == "__call__":
+            _Counting.count += np.size(result)
+        return result.view(_Counting) if isinstance(result, np.ndarray) else result
+
+
+def flops_per_trial_step(method: str, trials: int = 256) -> float:
+    sc = ck.Scenario(trials=trials)
+    d = _engine.draw_blocks(sc, range(1))
+    counted = _engine.Draws(d.inertia.view(_Counting), d.noise.view(_Counting))
+    _Counting.count = 0
+    _engine.integrate(ck.make_controller(method, sc), sc, counted)
+    return _Counting.count / (trials * sc.steps)
+
+
+def practical_limit() -> float:
+    """Elementwise multiply-adds per second that numpy sustains on one core on arrays of a chunk's size
+    (16,384 doubles, cache-resident): the ceiling for code written as numpy array operations."""
+    a, b, c = (np.random.default_rng(0).random(16384) for _ in range(3))
+
+    def kernel():
+        for _ in range(2000):
+            np.multiply(a, b, out=c)
+            np.add(c, a, out=c)
+
+    return 2 * 2000 * 16384 / best_of(kernel)
+
+
+# 5 ------------------------------------------------------------------------------------------------------
+
+
+def import_time() -> float:
+    code = "import time; t = time.perf_counter(); import ctrlkit; print(time.perf_counter() - t)"
+    times = [
+        float(subprocess.run([PYTHON, "-c", code], capture_output=True, text=True).stdout) for _ in range(5)
+    ]
+    return min(times)
+
+
+# --------------------------------------------------------------------------------------------------------
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", metavar="PATH", help="also write the measurements as JSON")
+    parser.add_argument(
+        "--quick", action="store_true", help="10^5 instead of 10^6 trials, 10 baseline trials"
+    )
+    args = parser.parse_args(argv)
+    big = 10**5 if args.quick else 10**6
+    baseline_trials = 10 if args.quick else 30
+    methods = ck.ALL_METHODS
+
+    results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
+    print(f"ctrlkit benchmarks on {os.cpu_count()} cores, Python {results['machine']['python']}", flush=True)
+
+    t3 = table3_workload()
+    results["table3_s"] = t3
+    print(
+        f"1. Table 3 workload (6 methods x 1000 trials, warm, best of 5): {t3 * 1e3:.1f} ms"
+        "  [target <= 100 ms]"
+    )
+
+    base = python_control_baseline(baseline_trials)
+    base_total = 1000 * sum(base.values())
+    results["python_control"] = {"per_trial_s": base, "scaled_6000_s": base_total, "ratio": base_total / t3}
+    print(
+        f"2. python-control input_output_response, {baseline_trials} trials per method scaled to 6000: "
+        f"{base_total:.1f} s; ratio {base_total / t3:,.0f}x  [target >= 300x]"
+    )
+
+    print(f"3. {big:,} trials per method (child process, {os.cpu_count()} workers):", flush=True)
+    results["million"] = {}
+    for m in methods:
+        r = million(m, big)
+        results["million"][m] = r
+        print(
+            f"   {m:15s} {r['wall']:6.2f} s  peak {r['peak_mb']:6.0f} MB  [targets <= 3 s, <= 500 MB]",
+            flush=True,
+        )
+
+    burden_batch = ck.compare(methods, ck.Scenario(trials=16384), progress=False, workers=1).burden_us
+    limit = practical_limit()
+    results["burden"], results["flops"] = {}, {}
+    print("4. computational burden and floating-point work:")
+    print(f"   {'method':15s} {'scalar eval':>12s} {'batch':>16s} {'flop/trial-step':>16s} {'of limit':>9s}")
+    for m in methods:
+        scalar = scalar_burden(m)
+        flops = flops_per_trial_step(m)
+        rate = flops / (burden_batch[m] * 1e-6)
+        results["burden"][m] = {"scalar_eval_us": scalar, "batch_us_per_trial_step": burden_batch[m]}
+        results["flops"][m] = {"per_trial_step": flops, "per_second": rate, "fraction_of_limit": rate / limit}
+        print(
+            f"   {m:15s} {scalar:9.1f} µs {1e3 * burden_batch[m]:10.1f} ns/t-s {flops:16.0f}"
+            f" {rate / limit:8.0%}"
+        )
+    results["practical_limit_flops"] = limit
+    print(
+        f"   practical limit (numpy elementwise multiply-add, one core, in cache): {limit / 1e9:.2f} Gflop/s"
+    )
+
+    imp = import_time()
+    results["import_s"] = imp
+    print(f"5. import ctrlkit: {imp * 1e3:.0f} ms  [target <= 1000 ms]; sympy and control are not imported")
+
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
