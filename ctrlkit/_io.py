@@ -25,6 +25,8 @@ def _publish(tmp: str, path: Path) -> None:
 def check_writable(name: str, path: str | os.PathLike) -> Path:
     """Resolve ``path`` and check that its folder exists, so a long run does not fail at the very end."""
     p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{name}: {str(p)!r} is a folder; give a file path inside it")
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
         raise ValueError(

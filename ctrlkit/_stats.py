@@ -76,8 +76,9 @@ class Moments:
         """Standard error of the mean, ``std / sqrt(count)``."""
         return self.std / math.sqrt(self.count) if self.count else math.nan
 
-    def to_dict(self) -> dict[str, float]:
-        return {"mean": self.mean, "std": self.std}
+    def to_dict(self) -> dict[str, float | None]:
+        """``{"mean": ..., "std": ...}``; NaN (no trials left to count) becomes None, null in JSON."""
+        return {k: (None if math.isnan(x) else x) for k, x in (("mean", self.mean), ("std", self.std))}
 
 
 @dataclass(frozen=True)

@@ -296,6 +296,13 @@ def _run_chunk(scenario: Scenario, controllers: dict[str, Controller], blocks: r
     return out
 
 
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the parent, which cancels the run."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 # The last chunk's draws, per process: the next chunk of the same size draws into them (warm memory).
 _SCRATCH: dict[str, _engine.Draws] = {}
 
@@ -320,16 +327,22 @@ def _run_chunks(scenario, controllers, chunks, keep, workers, show):
                 outputs.append(_run_chunk(scenario, controllers, blocks, keep))
                 bar.update(sum(sizes[b] for b in blocks))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+            futures = []
+            try:
                 futures = [pool.submit(_run_chunk, scenario, controllers, b, keep) for b in chunks]
-                try:
-                    for blocks, fut in zip(chunks, futures, strict=True):
-                        outputs.append(fut.result())  # in chunk order: the merge order is fixed
-                        bar.update(sum(sizes[b] for b in blocks))
-                except BaseException:
-                    for fut in futures:
-                        fut.cancel()
-                    raise
+                for blocks, fut in zip(chunks, futures, strict=True):
+                    outputs.append(fut.result())  # in chunk order: the merge order is fixed
+                    bar.update(sum(sizes[b] for b in blocks))
+            except BaseException:
+                # Ctrl-C or a failure: cancel the queued chunks here (the pool's own cancel_futures needs the
+                # pool object alive, which a caught exception does not guarantee); the running ones end in
+                # well under a second
+                for fut in futures:
+                    fut.cancel()
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown()
     finally:
         bar.close()
     return outputs

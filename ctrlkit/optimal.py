@@ -258,5 +258,11 @@ def rtoc_operator(s: float, horizon: float, solver: str = "pinv") -> NDArray[np.
     if solver == "pinv":
         return np.linalg.pinv(matrix)
     if solver == "solve":
-        return np.linalg.solve(matrix, np.eye(4))
+        try:
+            return np.linalg.solve(matrix, np.eye(4))
+        except np.linalg.LinAlgError:
+            raise ValueError(
+                f"[T] is singular to working precision at s={s!r} (horizon {horizon!r}): LU cannot re-plan "
+                "this close to the end; use det_threshold > 0 (the paper's switch) or another solver"
+            ) from None
     return np.linalg.lstsq(matrix, np.eye(4), rcond=None)[0]

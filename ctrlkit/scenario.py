@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +15,9 @@ __all__ = ["PAPER_SPEC", "UPDATE_MODES", "Scenario"]
 
 #: The paper's gain specification (sec. 2.1): xi = 0.7, ts = 0.6 s, ts = 4.6/(xi*wn).
 PAPER_SPEC = {"damping_ratio": 0.7, "settling_time": 0.6, "settling_rule": 4.6}
+#: Upper bounds that keep a run finite in time: beyond them a Monte Carlo would take hours.
+MAX_TRIALS = 10**9
+MAX_STEPS = 10**7
 #: "continuous": controls evaluated at every RK4 stage (Simulink's continuous blocks); "zoh": computed at
 #: each step's start and held over the step.
 UPDATE_MODES = ("continuous", "zoh")
@@ -81,6 +85,11 @@ class Scenario:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "trials", v.integer("trials", self.trials, 2))
+        if self.trials > MAX_TRIALS:
+            raise ValueError(
+                f"trials must be at most {MAX_TRIALS:.0e} (a longer run would take hours), "
+                f"got {self.trials!r}"
+            )
         set_(self, "seed", v.integer("seed", self.seed, 0))
         for name in ("start_time", "final_time", "theta0", "omega0", "thetaf", "omegaf"):
             set_(self, name, v.finite(name, getattr(self, name)))
@@ -91,6 +100,16 @@ class Scenario:
             )
         set_(self, "step", v.positive("step", self.step))
         horizon = self.final_time - self.start_time
+        if not math.isfinite(horizon) or not math.isfinite(horizon / self.step):
+            raise ValueError(
+                f"final_time - start_time = {horizon!r} with step={self.step!r} is not a finite number "
+                "of steps"
+            )
+        if horizon / self.step > MAX_STEPS + 0.5:
+            raise ValueError(
+                f"step={self.step!r} gives {horizon / self.step:.3g} steps over the horizon {horizon!r}; "
+                f"at most {MAX_STEPS:.0e} are allowed: use a larger step"
+            )
         n = round(horizon / self.step)
         if n < 1 or abs(n * self.step - horizon) > 1e-9 * horizon:
             best = horizon / max(n, 1)

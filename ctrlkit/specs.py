@@ -88,10 +88,18 @@ class SecondOrderSpec:
         set_(self, "settling_time", v.positive("settling_time", self.settling_time))
         set_(self, "settling_rule", v.positive("settling_rule", self.settling_rule))
         set_(self, "inertia", v.positive("inertia", self.inertia))
-        if not math.isfinite(self.natural_frequency * self.natural_frequency * self.inertia):
+        decay = self.damping_ratio * self.settling_time
+        if decay == 0 or not math.isfinite(self.settling_rule / decay):
             raise ValueError(
-                f"settling_time={self.settling_time!r} with damping_ratio={self.damping_ratio!r} asks for "
-                "gains that overflow a float; choose a longer settling time"
+                f"damping_ratio={self.damping_ratio!r} with settling_time={self.settling_time!r} give no "
+                "finite natural frequency; choose values nearer 1"
+            )
+        wn = self.natural_frequency
+        gains = (wn * wn * self.inertia, 2 * self.damping_ratio * wn * self.inertia)
+        if not all(math.isfinite(g) and g > 0 for g in gains):
+            raise ValueError(
+                f"settling_time={self.settling_time!r} with damping_ratio={self.damping_ratio!r} and "
+                f"inertia={self.inertia!r} asks for gains that overflow or underflow a float"
             )
 
     @property
@@ -156,6 +164,10 @@ class SecondOrderSpec:
             xi = _damping_ratio("damping_ratio", xi)
             rule = v.positive("settling_rule", settling_rule)
             omega_n = RISE_TIME_RULE / v.positive("rise_time", rise_time)
+            if xi * omega_n == 0 or not math.isfinite(rule / (xi * omega_n)):
+                raise ValueError(
+                    f"rise_time={rise_time!r} with damping ratio {xi!r} gives no finite settling time"
+                )
             settling_time = rule / (xi * omega_n)
         return cls(
             damping_ratio=xi,
@@ -338,6 +350,10 @@ def spec_from_gains(
             "underdamped spec needs kv < 2*sqrt(kp*inertia)"
         )
     rule = v.positive("settling_rule", settling_rule)
-    return SecondOrderSpec(
-        damping_ratio=xi, settling_time=rule / (xi * wn), settling_rule=rule, inertia=inertia
-    )
+    decay = xi * wn  # = kv / (2 * inertia): the envelope's decay rate
+    if not (math.isfinite(decay) and decay > 0 and math.isfinite(rule / decay)):
+        raise ValueError(
+            f"kp={kp!r}, kv={kv!r} with inertia={inertia!r} give an envelope decay rate {decay!r} whose "
+            "settling time is not a finite number"
+        )
+    return SecondOrderSpec(damping_ratio=xi, settling_time=rule / decay, settling_rule=rule, inertia=inertia)
