@@ -213,7 +213,12 @@ def _output(name: str, path: str | None) -> str | None:
     return path
 
 
-def _save_figure(fig, path: str) -> None:
+def _save_figure(make_figure, path: str) -> None:
+    """Draw ``make_figure()`` off screen and write it atomically to ``path`` (format from the suffix)."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # a command line draws no windows
+    fig = make_figure()
     _io.write_with(path, lambda tmp: fig.savefig(tmp, dpi=130, format=Path(path).suffix[1:] or "png"))
 
 
@@ -250,10 +255,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         + (f", {st.diverged} diverged" if st.diverged else "")
     )
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        _save_figure(result.plot(), args.plot)
+        _save_figure(result.plot, args.plot)
     return EXIT_OK
 
 
@@ -300,10 +302,7 @@ def _run_compare(args: argparse.Namespace) -> int:
     if args.csv:
         result.to_csv(args.csv)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        _save_figure(result.plot(), args.plot)
+        _save_figure(result.plot, args.plot)
     if not args.quiet and args.json != "-":
         print(result.table())
         print(f"({scenario.trials} trials per method, seed {scenario.seed}, {result.elapsed:.2f} s)")
@@ -330,9 +329,6 @@ def _add_reproduce(sub) -> None:
 
 
 def _run_reproduce(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
     from ctrlkit.montecarlo import compare, compare_rtoc_solvers
     from ctrlkit.paper import TABLE2, reproduction_report
     from ctrlkit.scenario import Scenario
@@ -348,13 +344,12 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     table2 = compare_rtoc_solvers(scenario, workers=args.workers, progress=progress)
     report = reproduction_report(table3)
     report2 = reproduction_report(table2, {"rtoc[pinv]": TABLE2["pinv"]}, title="Table 2 (RTOC, pinv column)")
-    figure = table3.plot()
 
     out.mkdir(exist_ok=True)
     table3.to_json(out / "table3.json")
     table3.to_csv(out / "table3.csv")
     table2.to_csv(out / "table2.csv")
-    _save_figure(figure, str(out / "figure2.png"))
+    _save_figure(table3.plot, str(out / "figure2.png"))
     markdown = report.to_markdown() + "\n" + _table2_markdown(table2, report2)
     _io.write_text(out / "report.md", markdown)
 

@@ -40,8 +40,6 @@ class Controller(abc.ABC):
 
     #: The method's name, as in :data:`METHODS`.
     name: ClassVar[str]
-    #: The title of its Figure 2 panel.
-    title: ClassVar[str]
 
     @classmethod
     @abc.abstractmethod
@@ -72,7 +70,6 @@ class PV(Controller):
     """P+V feedback to the final angle: ``tau = KP*(thetaf - theta_hat) - KV*omega_hat`` (paper, eq. 1)."""
 
     name = "pv"
-    title = "P+V control"
 
     def __init__(self, kp: float, kv: float, thetaf: float) -> None:
         self.kp, self.kv, self.thetaf = v.nonnegative("kp", kp), v.nonnegative("kv", kv), float(thetaf)
@@ -90,7 +87,6 @@ class OpenLoop(Controller):
     """Open-loop optimal control: the nominal plan's torque ``tau*(t)``; the sensors are never read."""
 
     name = "open_loop"
-    title = "Open-loop optimal control"
 
     def __init__(self, plan: MinEnergyPlan) -> None:
         self.plan = plan
@@ -121,7 +117,6 @@ class RTOC(Controller):
     ``|det T(s_k)| < det_threshold``."""
 
     name = "rtoc"
-    title = "Real-time optimal control"
 
     def __init__(self, plan: MinEnergyPlan, solver: str = "pinv", det_threshold: float = 1e-3) -> None:
         self.plan, self.solver = plan, solver
@@ -151,7 +146,6 @@ class DIPatch(Controller):
     """Double-integrator patching filter: the P+V loop tracks ``theta_d = theta*(t)`` (paper, sec. 2.3.1)."""
 
     name = "di_patch"
-    title = "Double-integrator patching filter"
 
     def __init__(self, kp: float, kv: float, plan: MinEnergyPlan) -> None:
         self.kp, self.kv, self.plan = v.nonnegative("kp", kp), v.nonnegative("kv", kv), plan
@@ -169,7 +163,6 @@ class DIPatchTuned(Controller):
     """The double-integrator patching filter with the position gain re-tuned (paper, sec. 2.3.2: KP = 280)."""
 
     name = "di_patch_tuned"
-    title = "Double-integrator patching filter, gain-tuned"
 
     def __init__(self, kp: float, kv: float, plan: MinEnergyPlan) -> None:
         self.kp, self.kv, self.plan = v.nonnegative("kp", kp), v.nonnegative("kv", kv), plan
@@ -195,7 +188,6 @@ class CLIPatch(Controller):
     """
 
     name = "cli_patch"
-    title = "Control-law inversion patching filter"
 
     def __init__(self, kp: float, kv: float, plan: MinEnergyPlan) -> None:
         self.kp, self.kv, self.plan = v.positive("kp", kp), v.nonnegative("kv", kv), plan
@@ -216,7 +208,6 @@ class RTOCCLIPatch(Controller):
     P+V loop tracks ``theta_d = theta_p + (KV*omega_p + tau_p)/KP``; the nominal plan after the switch."""
 
     name = "rtoc_cli_patch"
-    title = "RTOC with control-law inversion patching filter"
 
     def __init__(
         self, kp: float, kv: float, plan: MinEnergyPlan, solver: str = "pinv", det_threshold: float = 1e-3

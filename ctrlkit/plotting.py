@@ -28,6 +28,16 @@ def _pyplot():
     return plt
 
 
+def _figure_axes(ax, rows: int, figsize: tuple[float, float]):
+    """``(figure, list of axes)``: the given axes, or a new column of ``rows`` axes sharing x."""
+    if ax is None:
+        _, axes = _pyplot().subplots(rows, 1, sharex=True, figsize=figsize, layout="constrained")
+    else:
+        axes = ax
+    axes = list(np.atleast_1d(axes))
+    return axes[0].figure, axes
+
+
 def plot_time_response(result: SimulationResult, trials: int = 5, ax=None):
     """Angle, rate and torque against time: the nominal plan (dashed) and a few simulated trials.
 
@@ -36,12 +46,7 @@ def plot_time_response(result: SimulationResult, trials: int = 5, ax=None):
     """
     if result.theta is None:
         raise ValueError("this result has no trajectories: simulate it with trajectories=True")
-    plt = _pyplot()
-    if ax is None:
-        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(7, 7), layout="constrained")
-    else:
-        axes = list(ax)
-        fig = axes[0].figure
+    fig, axes = _figure_axes(ax, 3, (7, 7))
     from ctrlkit.filters import NOMINAL_METHODS, nominal_response
 
     t = result.time
@@ -155,10 +160,7 @@ def plot_step_responses(designs, labels=None, ax=None, settling_band: float = 0.
     """
     import control as ct
 
-    plt = _pyplot()
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
-    fig = ax.figure
+    fig, (ax,) = _figure_axes(ax, 1, (7, 4))
     labels = labels or [f"ξ = {d.damping_ratio:.2g}, ts = {d.settling_time:.3g} s" for d in designs]
     horizon = 1.5 * max(d.settling_time for d in designs)
     t = np.linspace(0, horizon, 2000)
@@ -181,12 +183,7 @@ def plot_step_responses(designs, labels=None, ax=None, settling_band: float = 0.
 
 def plot_plan(plan, ax=None, points: int = 201):
     """The minimum-energy plan: θ*(t), ω*(t) and τ*(t) on three axes. Returns the figure."""
-    plt = _pyplot()
-    if ax is None:
-        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(6, 6), layout="constrained")
-    else:
-        axes = list(ax)
-        fig = axes[0].figure
+    fig, axes = _figure_axes(ax, 3, (6, 6))
     t = np.linspace(plan.t0, plan.tf, points)
     for axis, values, label in zip(
         axes, (plan.angle(t), plan.rate(t), plan.torque(t)), ("θ*", "ω*", "τ*"), strict=True
@@ -206,12 +203,7 @@ def plot_patch_tracking(scenario, methods=("di_patch", "di_patch_tuned", "cli_pa
     """Noise-free tracking of θ* by the patching filters (``control.forced_response``): θ(t) and θ - θ*."""
     from ctrlkit.filters import nominal_response
 
-    plt = _pyplot()
-    if ax is None:
-        fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6), layout="constrained")
-    else:
-        axes = list(ax)
-        fig = axes[0].figure
+    fig, axes = _figure_axes(ax, 2, (7, 6))
     t = scenario.start_time + scenario.step * np.arange(scenario.steps + 1)
     optimal = scenario.plan.angle(t)
     axes[0].plot(t, optimal, "k--", label="θ* (the plan)")
@@ -235,10 +227,7 @@ def plot_sweep(results, parameter: str, metric: str = "final_state_error", ax=No
     ``results`` maps each parameter value to a :class:`ctrlkit.ComparisonResult` (see
     :func:`ctrlkit.sweep`). Returns the figure.
     """
-    plt = _pyplot()
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
-    fig = ax.figure
+    fig, (ax,) = _figure_axes(ax, 1, (7, 4))
     values = list(results)
     methods = results[values[0]].methods
     for m in methods:

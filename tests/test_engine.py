@@ -191,7 +191,6 @@ class _SensorSpy(ck.Controller):
     """Applies no torque and records every sensed angle: with theta = 0 throughout, theta_hat is the noise."""
 
     name = "spy"
-    title = "spy"
 
     def __init__(self):
         self.calls = []
