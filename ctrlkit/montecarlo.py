@@ -14,6 +14,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -278,8 +279,8 @@ def _workers(workers: int | None, trials: int, nchunks: int) -> int:
 
 def _run_chunk(scenario: Scenario, controllers: dict[str, Controller], blocks: range, keep: bool):
     """Integrate every controller on one chunk's draws; per-block accumulators (and samples) per label."""
-    draws = _engine.draw_blocks(scenario, blocks, reuse=_SCRATCH.get("draws"))
-    _SCRATCH["draws"] = draws
+    draws = _engine.draw_blocks(scenario, blocks, reuse=getattr(_SCRATCH, "draws", None))
+    _SCRATCH.draws = draws
     sizes = _engine.block_sizes(scenario.trials)
     out = {}
     for label, ctrl in controllers.items():
@@ -303,8 +304,9 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-# The last chunk's draws, per process: the next chunk of the same size draws into them (warm memory).
-_SCRATCH: dict[str, _engine.Draws] = {}
+# The last chunk's draws, per thread of each process: the next chunk of the same size draws into them
+# (warm memory); thread-local, so that comparisons run from several threads never share a buffer.
+_SCRATCH = threading.local()
 
 
 def _run_chunks(scenario, controllers, chunks, keep, workers, show):
