@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ctrlkit import _validation as v
 from ctrlkit.controllers import Controller
 from ctrlkit.scenario import Scenario
 
@@ -42,8 +43,7 @@ def block_sizes(trials: int) -> list[int]:
 
 def chunk_ranges(trials: int, chunk_blocks: int) -> list[range]:
     """Consecutive groups of ``chunk_blocks`` random-number blocks covering ``trials`` trials."""
-    if isinstance(chunk_blocks, bool) or not isinstance(chunk_blocks, int | np.integer) or chunk_blocks < 1:
-        raise ValueError(f"chunk_blocks must be an integer >= 1, got {chunk_blocks!r}")
+    chunk_blocks = v.integer("chunk_blocks", chunk_blocks, 1)
     nblocks = len(block_sizes(trials))
     return [range(b, min(b + chunk_blocks, nblocks)) for b in range(0, nblocks, chunk_blocks)]
 

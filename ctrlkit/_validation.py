@@ -6,6 +6,7 @@ Each message names the parameter, the value received, what was expected and, whe
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable
 from typing import Any
 
@@ -41,7 +42,7 @@ def nonnegative(name: str, value: Any) -> float:
 
 def integer(name: str, value: Any, minimum: int) -> int:
     """An integer (not a float, not a bool) no smaller than ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, int | _np_integer()):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     if value < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
@@ -55,9 +56,3 @@ def choice(name: str, value: Any, options: Iterable[str]) -> str:
         valid = ", ".join(repr(o) for o in options)
         raise ValueError(f"{name} must be one of {valid}, got {value!r}")
     return value
-
-
-def _np_integer() -> type:
-    import numpy as np
-
-    return np.integer

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctrlkit import _engine, _io
+from ctrlkit import _validation as v
 from ctrlkit._stats import METRICS, Accumulator, MethodStatistics
 from ctrlkit.controllers import ALL_METHODS, METHODS, Controller, make_controller
 from ctrlkit.optimal import RTOC_SOLVERS
@@ -272,9 +273,7 @@ def _controllers(methods, scenario: Scenario) -> dict[str, Controller]:
 def _workers(workers: int | None, trials: int, nchunks: int) -> int:
     if workers is None:
         workers = (os.cpu_count() or 1) if trials >= PARALLEL_FROM else 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    return max(1, min(workers, nchunks))
+    return min(v.integer("workers", workers, 1), nchunks)
 
 
 def _run_chunk(scenario: Scenario, controllers: dict[str, Controller], blocks: range, keep: bool):
