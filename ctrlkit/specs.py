@@ -343,6 +343,10 @@ def spec_from_gains(
     kv = v.positive("kv", kv)
     inertia = v.positive("inertia", inertia)
     wn = math.sqrt(kp / inertia)
+    if not (0 < wn < math.inf) or not math.isfinite(kv / (2 * inertia * wn)):
+        raise ValueError(
+            f"kp={kp!r} with inertia={inertia!r} give natural frequency {wn!r}: no finite damping ratio"
+        )
     xi = kv / (2 * inertia * wn)
     if xi >= 1:
         raise ValueError(
