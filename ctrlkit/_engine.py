@@ -7,7 +7,9 @@ Semantics (DESIGN.md, the contract that makes the numbers comparable with the pa
   once per step and held over that step's four RK4 stages;
 - classic RK4 with step h on [t0, tf], ``t_k = t0 + k*h``; controls evaluated at every stage
   ("continuous") or at ``t_k`` and held ("zoh"); the cost ``J = 1/2 integral(tau^2)`` is an extra state
-  integrated by the same RK4.
+  integrated by the same RK4;
+- what a controller computes once per sample (RTOC's re-plan) is computed at every step start, or every
+  ``replan_every`` steps, and held in between.
 
 Random numbers are laid out in fixed blocks of :data:`RNG_BLOCK` trials. Block ``b`` draws from its own
 stream, ``SeedSequence(seed, spawn_key=(b,))``: first its inertias, then its noise for every step. Every
@@ -89,12 +91,16 @@ def draw_blocks(scenario: Scenario, blocks: Sequence[int], reuse: Draws | None =
     """
     sizes = block_sizes(scenario.trials)
     m = sum(sizes[b] for b in blocks)
-    noisy = scenario.noise_std > 0
-    if reuse is not None and reuse.inertia.shape == (m,) and (reuse.noise is not None) == noisy:
+    noise_shape = (scenario.steps, 2, m) if scenario.noise_std > 0 else None
+    if (
+        reuse is not None
+        and reuse.inertia.shape == (m,)
+        and getattr(reuse.noise, "shape", None) == noise_shape
+    ):
         draws = reuse
     else:
-        draws = Draws(np.empty(m), np.empty((scenario.steps, 2, m)) if noisy else None)
-    scratch = np.empty((scenario.steps, 2, RNG_BLOCK)) if noisy else None
+        draws = Draws(np.empty(m), None if noise_shape is None else np.empty(noise_shape))
+    scratch = None if noise_shape is None else np.empty((scenario.steps, 2, RNG_BLOCK))
     start = 0
     for b in blocks:
         _fill(scenario, b, draws, slice(start, start + sizes[b]), scratch)
@@ -135,6 +141,8 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
         th_rec, om_rec, tau_rec = np.empty((m, n + 1)), np.empty((m, n + 1)), np.empty((m, n))
         th_rec[:, 0], om_rec[:, 0] = theta, omega
     torque, sample, noise = controller.torque, controller.sample, draws.noise
+    every = scenario.replan_every
+    held = None
     with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
         for k in range(n):
             t = t0 + k * h
@@ -144,7 +152,8 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
             else:
                 n_om = noise[k, 1]
                 th_hat, om_hat = theta + noise[k, 0], omega + n_om
-            held = sample(t, th_hat, om_hat)
+            if k % every == 0:  # RTOC's re-plan; between re-plans its last plan is held
+                held = sample(t, th_hat, om_hat)
             tau1 = torque(t, th_hat, om_hat, held)
             a1 = tau1 * inv_inertia
             if continuous:

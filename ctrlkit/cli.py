@@ -152,6 +152,11 @@ def _add_scenario_options(p: argparse.ArgumentParser, trials: int = 1000) -> Non
     g.add_argument("--det-threshold", type=_number, default=1e-3, help="RTOC switch |det T| (default 1e-3)")
     g.add_argument("--update", choices=UPDATE_MODES, default="continuous", help="control evaluation")
     g.add_argument("--rtoc-solver", choices=RTOC_SOLVERS, default="pinv", help="RTOC solver (default pinv)")
+    g.add_argument(
+        "--replan-interval",
+        type=_number,
+        help="RTOC re-plan period [s], a whole multiple of --step (default: every step)",
+    )
 
 
 def scenario_from_args(args: argparse.Namespace):
@@ -189,6 +194,7 @@ def scenario_from_args(args: argparse.Namespace):
         det_threshold=args.det_threshold,
         update=args.update,
         rtoc_solver=args.rtoc_solver,
+        replan_interval=args.replan_interval,
     )
 
 
@@ -341,7 +347,9 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     scenario = Scenario(trials=args.trials, seed=args.seed)
     progress = False if args.quiet else None
     table3 = compare(scenario=scenario, workers=args.workers, progress=progress)
-    table2 = compare_rtoc_solvers(scenario, workers=args.workers, progress=progress)
+    # Table 2 as the paper ran it: h = 0.001 s, RTOC re-planning every 0.01 s
+    table2_setting = scenario.replace(step=0.001, replan_interval=0.01)
+    table2 = compare_rtoc_solvers(table2_setting, workers=args.workers, progress=progress)
     report = reproduction_report(table3)
     report2 = reproduction_report(table2, {"rtoc[pinv]": TABLE2["pinv"]}, title="Table 2 (RTOC, pinv column)")
 
@@ -373,15 +381,16 @@ def _table2_markdown(table2, report2) -> str:
     lines = [
         "# Table 2: RTOC by solver",
         "",
-        "The same Monte Carlo draws under each solver of [T] p = b (ctrlkit's, not MATLAB's):",
+        "The paper's set-up for Table 2: RK4 with h = 0.001 s, RTOC re-planning every 0.01 s "
+        "(`Scenario(step=0.001, replan_interval=0.01)`); the same Monte Carlo draws under each solver of "
+        "[T] p = b (ctrlkit's, not MATLAB's):",
         "",
         "```",
         table2.table(),
         "```",
         "",
-        "The paper ran Table 2 with h = 0.001 s and re-planned every 0.01 s, a multi-rate set-up this model "
-        "(one step for both) does not have; its pinv column is compared below with ours at h = 0.01 s. Its "
-        "'1/[T]' column has no counterpart: MATLAB's 1/[T] is not a solve of [T] p = b.",
+        "The paper's pinv column is compared below. Its '1/[T]' column has no counterpart: MATLAB's 1/[T] "
+        "is not a solve of [T] p = b.",
         "",
     ]
     body = report2.to_markdown().split("\n", 1)[1]

@@ -47,8 +47,9 @@ class Controller(abc.ABC):
         """The controller as the scenario configures it (gains, plan, solver, threshold)."""
 
     def sample(self, t: float, theta_hat: Array, omega_hat: Array) -> Any:
-        """Work done once per step at its start ``t``; the result is passed to every :meth:`torque` call
-        of that step. The default does nothing."""
+        """Work done once per sample at its start ``t`` (every step, or every ``Scenario.replan_every``
+        steps); the result is passed to every :meth:`torque` call until the next sample. The default does
+        nothing."""
         return None
 
     @abc.abstractmethod

@@ -55,6 +55,10 @@ class Scenario:
         Evaluate the controls at every RK4 stage, or once per step and hold them.
     rtoc_solver : {"pinv", "solve", "lstsq", "analytic"}
         How RTOC solves ``[T] p = b``.
+    replan_interval : float or None
+        How often RTOC (and ``rtoc_cli_patch``) re-plans, in seconds, a whole multiple of ``step``; between
+        re-plans the last plan is held. None (default): every step. The paper's Table 2 used ``step=0.001``
+        with ``replan_interval=0.01``.
 
     Examples
     --------
@@ -81,6 +85,7 @@ class Scenario:
     det_threshold: float = 1e-3
     update: str = "continuous"
     rtoc_solver: str = "pinv"
+    replan_interval: float | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -130,6 +135,15 @@ class Scenario:
         set_(self, "det_threshold", v.nonnegative("det_threshold", self.det_threshold))
         v.choice("update", self.update, UPDATE_MODES)
         v.choice("rtoc_solver", self.rtoc_solver, RTOC_SOLVERS)
+        if self.replan_interval is not None:
+            interval = v.positive("replan_interval", self.replan_interval)
+            ratio = interval / self.step
+            if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+                raise ValueError(
+                    f"replan_interval={self.replan_interval!r} must be a whole multiple of "
+                    f"step={self.step!r}; the nearest is {max(1, round(ratio)) * self.step!r}"
+                )
+            set_(self, "replan_interval", interval)
 
     @property
     def horizon(self) -> float:
@@ -140,6 +154,11 @@ class Scenario:
     def steps(self) -> int:
         """Number of RK4 steps, ``round(horizon / step)``."""
         return round(self.horizon / self.step)
+
+    @property
+    def replan_every(self) -> int:
+        """Steps between re-plans: ``replan_interval / step``, 1 when it is None."""
+        return 1 if self.replan_interval is None else round(self.replan_interval / self.step)
 
     @property
     def gains(self) -> tuple[float, float]:

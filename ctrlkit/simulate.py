@@ -75,6 +75,22 @@ class SimulationResult:
             start += size
         return MethodStatistics.from_accumulator(self.method, acc)
 
+    def to_pandas(self):
+        """One row per trial: inertia, the figures of merit and the divergence flag (``pandas`` extra)."""
+        try:
+            import pandas as pd
+        except ImportError:  # pragma: no cover - depends on the environment
+            raise ImportError("to_pandas needs pandas: python -m pip install 'ctrlkit[pandas]'") from None
+        return pd.DataFrame(
+            {
+                "inertia": self.inertia,
+                "final_state_error": self.final_state_error,
+                "final_rate_error": self.final_rate_error,
+                "cost": self.cost,
+                "diverged": self.diverged,
+            }
+        ).rename_axis("trial")
+
     def plot(self, trials: int = 5, ax: matplotlib.axes.Axes | None = None):
         """The time response: the nominal plan or response, and ``trials`` of the simulated trials.
 

@@ -89,6 +89,14 @@ def test_result_shapes_and_no_trajectories_by_default():
     np.testing.assert_array_equal(full.theta[:, -1] - 1.0, res.final_state_error)
 
 
+def test_to_pandas_one_row_per_trial():
+    pd = pytest.importorskip("pandas")
+    res = ck.simulate("pv", ck.Scenario(trials=12))
+    frame = res.to_pandas()
+    assert isinstance(frame, pd.DataFrame) and frame.shape == (12, 5)
+    np.testing.assert_array_equal(frame["cost"].to_numpy(), res.cost)
+
+
 def test_inertia_draws_are_uniform_on_the_spread():
     res = ck.simulate("open_loop", ck.Scenario(trials=5000, inertia=2.0))
     assert res.inertia.min() >= 1.8 and res.inertia.max() <= 2.2
@@ -325,3 +333,60 @@ def test_double_integrator_patch_lag(paper_runs):
     # and the lag is the loop's, not the noise's: the noise-free nominal response ends there too
     nominal = ck.nominal_response("di_patch", ck.Scenario())
     assert nominal.outputs[1, -1] == pytest.approx(0.6711, abs=0.01)
+
+
+# --- multi-rate RTOC (the paper's Table 2 set-up) --------------------------------------------------------
+
+
+class _SampleCounter(ck.Controller):
+    name = "counter"
+
+    def __init__(self):
+        self.samples = []
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        return cls()
+
+    def sample(self, t, theta_hat, omega_hat):
+        self.samples.append(t)
+        return t
+
+    def torque(self, t, theta_hat, omega_hat, held):
+        assert held == self.samples[-1]  # the latest sample is held until the next
+        return np.zeros_like(theta_hat)
+
+
+def test_replan_interval_holds_the_plan_between_replans():
+    sc = ck.Scenario(trials=2, step=0.001, replan_interval=0.01)
+    assert sc.replan_every == 10
+    counter = _SampleCounter()
+    ck.simulate(counter, sc)
+    np.testing.assert_allclose(counter.samples, 0.01 * np.arange(100), atol=1e-12)
+    # re-planning from the exact state gives the same plan: noise-free, RTOC still flies it
+    quiet = sc.replace(**QUIET)
+    res = ck.simulate("rtoc", quiet)
+    np.testing.assert_allclose([res.final_state_error[0], res.final_rate_error[0]], 0, atol=1e-10)
+
+
+def test_replan_every_step_is_the_default():
+    sc = ck.Scenario(trials=50)
+    a = ck.compare(["rtoc", "rtoc_cli_patch"], sc)
+    b = ck.compare(["rtoc", "rtoc_cli_patch"], sc.replace(replan_interval=0.01))
+    assert a.to_json().replace('"replan_interval": null', '"replan_interval": 0.01') == b.to_json()
+
+
+def test_replan_interval_must_be_a_multiple_of_the_step():
+    with pytest.raises(ValueError, match=r"whole multiple of step=0\.01; the nearest is 0\.02"):
+        ck.Scenario(replan_interval=0.015)
+    with pytest.raises(ValueError, match="replan_interval must be > 0"):
+        ck.Scenario(replan_interval=0.0)
+
+
+def test_runs_with_different_step_counts_in_one_process():
+    # the draw buffers are reused between chunks; a run with another step count must not inherit them
+    coarse = ck.compare(["rtoc"], ck.Scenario(trials=300))
+    fine = ck.compare(["rtoc"], ck.Scenario(trials=300, step=0.001, replan_interval=0.01))
+    again = ck.compare(["rtoc"], ck.Scenario(trials=300))
+    assert coarse.to_json() == again.to_json()
+    assert fine.scenario.steps == 1000
