@@ -137,6 +137,10 @@ class Scenario:
         v.choice("rtoc_solver", self.rtoc_solver, RTOC_SOLVERS)
         if self.replan_interval is not None:
             interval = v.positive("replan_interval", self.replan_interval)
+            if interval > horizon * (1 + 1e-12):
+                raise ValueError(
+                    f"replan_interval must be at most the horizon {horizon!r}, got {self.replan_interval!r}"
+                )
             ratio = interval / self.step
             if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
                 raise ValueError(

@@ -381,6 +381,8 @@ def test_replan_interval_must_be_a_multiple_of_the_step():
         ck.Scenario(replan_interval=0.015)
     with pytest.raises(ValueError, match="replan_interval must be > 0"):
         ck.Scenario(replan_interval=0.0)
+    with pytest.raises(ValueError, match=r"at most the horizon 1\.0, got 2\.0"):
+        ck.Scenario(replan_interval=2.0)
 
 
 def test_runs_with_different_step_counts_in_one_process():
