@@ -101,14 +101,16 @@ class OpenLoop(Controller):
 
 
 def _replan(
-    plan: MinEnergyPlan, solver: str, det_threshold: float, t: float, theta_hat, omega_hat, rows: int
+    plan: MinEnergyPlan, solver: str, det_threshold: float, t: float, theta_hat, omega_hat, transform
 ) -> tuple | None:
-    """RTOC's re-plan at step start ``t``: the first ``rows`` of p = (c1..c4) per trial, or None once
+    """RTOC's re-plan at ``t``: ``transform @ p`` per trial for the re-planned p = (c1..c4), or None once
     ``|det T| < threshold`` (the paper's Figure A6 switch to the open-loop plan)."""
     s = t - plan.t0
     if abs(rtoc_determinant(s, plan.horizon)) < det_threshold or s >= plan.horizon:
         return None
-    return replan(s, plan.horizon, theta_hat, omega_hat, plan.thetaf, plan.omegaf, solver, rows)
+    return replan(
+        s, plan.horizon, theta_hat, omega_hat, plan.thetaf, plan.omegaf, solver, transform=transform
+    )
 
 
 @final
@@ -122,18 +124,15 @@ class RTOC(Controller):
     def __init__(self, plan: MinEnergyPlan, solver: str = "pinv", det_threshold: float = 1e-3) -> None:
         self.plan, self.solver = plan, solver
         self.det_threshold = v.nonnegative("det_threshold", det_threshold)
+        self._torque = np.array([[plan.inertia, 0, 0, 0], [0, plan.inertia, 0, 0]])
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> RTOC:
         return cls(scenario.plan, scenario.rtoc_solver, scenario.det_threshold)
 
     def sample(self, t, theta_hat, omega_hat):
-        p = _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat, rows=2)
-        if p is None:
-            return None
-        c1, c2 = p
-        i0 = self.plan.inertia
-        return i0 * c1, i0 * c2  # tau(s) = I0*c1*s - I0*c2
+        # tau(s) = I0*c1*s - I0*c2: (slope, offset) = (I0*c1, I0*c2), folded into the re-plan
+        return _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat, self._torque)
 
     def torque(self, t, theta_hat, omega_hat, held):
         if held is None:
@@ -215,24 +214,24 @@ class RTOCCLIPatch(Controller):
     ) -> None:
         self.kp, self.kv, self.plan, self.solver = v.positive("kp", kp), v.nonnegative("kv", kv), plan, solver
         self.det_threshold = v.nonnegative("det_threshold", det_threshold)
+        # KP*theta_d = KP*theta_p + KV*omega_p + tau_p is a cubic in s, d3 s^3 + d2 s^2 + d1 s + d0, whose
+        # coefficients are linear in p = (c1, c2, c3, c4): d = D p
+        i0 = plan.inertia
+        self._cubic = np.array(
+            [
+                [kp / 6, 0, 0, 0],
+                [kv / 2, -kp / 2, 0, 0],
+                [i0, -kv, kp, 0],
+                [0, -i0, kv, kp],
+            ]
+        )
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> RTOCCLIPatch:
         return cls(*scenario.gains, scenario.plan, scenario.rtoc_solver, scenario.det_threshold)
 
     def sample(self, t, theta_hat, omega_hat):
-        p = _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat, rows=4)
-        if p is None:
-            return None
-        # KP*theta_d = KP*theta_p + KV*omega_p + tau_p is a cubic in s; its coefficients, per trial:
-        c1, c2, c3, c4 = p
-        kp, kv, i0 = self.kp, self.kv, self.plan.inertia
-        return (
-            (kp / 6) * c1,
-            (kv / 2) * c1 - (kp / 2) * c2,
-            kp * c3 - kv * c2 + i0 * c1,
-            kp * c4 + kv * c3 - i0 * c2,
-        )
+        return _replan(self.plan, self.solver, self.det_threshold, t, theta_hat, omega_hat, self._cubic)
 
     def torque(self, t, theta_hat, omega_hat, held):
         if held is None:

@@ -236,16 +236,34 @@ def solve_rtoc(s: float, horizon: float, b: ArrayLike, solver: str = "pinv") -> 
     return np.stack(np.broadcast_arrays(*p), axis=-1) + 0.0  # + 0.0: no negative zeros
 
 
-def replan(s: float, horizon: float, theta, omega, thetaf, omegaf, solver: str = "pinv", rows: int = 4):
+def replan(
+    s: float,
+    horizon: float,
+    theta,
+    omega,
+    thetaf,
+    omegaf,
+    solver: str = "pinv",
+    rows: int = 4,
+    transform=None,
+):
     """The first ``rows`` of ``p = (c1, c2, c3, c4)`` re-planned at ``s``, as separate arrays (no checks).
+
+    With ``transform`` (a k x 4 matrix), the k rows of ``transform @ p`` instead: for a matrix solver the
+    transform is folded into its operator, so it costs nothing per trial.
 
     The engine's inner loop: a matrix solver's operator is applied elementwise, so that each trial's p is
     computed by the same multiply-adds whatever the batch size (a BLAS product may block, and so round,
     differently for different sizes); RTOC itself needs only c1 and c2.
     """
     if solver == "analytic":
-        return _gen.rtoc_coefficients(s, horizon, theta, omega, thetaf, omegaf)[:rows]
+        p = _gen.rtoc_coefficients(s, horizon, theta, omega, thetaf, omegaf)
+        if transform is None:
+            return p[:rows]
+        return tuple(sum(w * c for w, c in zip(row, p, strict=True) if w != 0) for row in transform)
     op = rtoc_operator(s, horizon, solver)
+    if transform is not None:
+        op, rows = np.asarray(transform) @ op, len(transform)
     return tuple(
         op[i, 0] * theta + op[i, 1] * omega + (op[i, 2] * thetaf + op[i, 3] * omegaf) for i in range(rows)
     )
