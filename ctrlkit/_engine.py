@@ -12,9 +12,9 @@ Semantics (DESIGN.md, the contract that makes the numbers comparable with the pa
   ``replan_every`` steps, and held in between.
 
 Random numbers are laid out in fixed blocks of :data:`RNG_BLOCK` trials. Block ``b`` draws from its own
-stream, ``SeedSequence(seed, spawn_key=(b,))``: first its inertias, then its noise for every step. Every
-per-trial computation is elementwise, so a trial's result depends only on the scenario and its block, never
-on how blocks are grouped into chunks or spread over workers.
+stream, ``SFC64(SeedSequence(seed, spawn_key=(b,)))``: first its inertias, then its noise for every step.
+Every per-trial computation is elementwise, so a trial's result depends only on the scenario and its block,
+never on how blocks are grouped into chunks or spread over workers.
 """
 
 from __future__ import annotations
@@ -59,7 +59,9 @@ class Draws:
 
 
 def _generator(scenario: Scenario, block: int) -> np.random.Generator:
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(scenario.seed, spawn_key=(block,))))
+    # SFC64 rather than numpy's default PCG64: the noise draw is about half of a large run, and SFC64 draws
+    # normals about 20 % faster; it passes the same statistical test batteries (PractRand, BigCrush).
+    return np.random.Generator(np.random.SFC64(np.random.SeedSequence(scenario.seed, spawn_key=(block,))))
 
 
 def draw_block(scenario: Scenario, block: int, size: int) -> Draws:

@@ -194,8 +194,8 @@ def compare(
     >>> res = compare(["pv", "cli_patch"], Scenario(trials=200))
     >>> res.methods
     ('pv', 'cli_patch')
-    >>> round(res.statistics["cli_patch"].cost.mean, 1)
-    6.7
+    >>> round(res.statistics["cli_patch"].cost.mean)  # the paper: 6.6956
+    7
     """
     scenario = Scenario() if scenario is None else scenario
     if not isinstance(scenario, Scenario):

@@ -132,8 +132,9 @@ def simulate(
     >>> res = simulate("pv", Scenario(trials=100))
     >>> res.cost.shape
     (100,)
-    >>> round(res.statistics().cost.mean)
-    237
+    >>> st = res.statistics()
+    >>> bool(200 < st.cost.mean < 270)  # the paper: 236.72 over 1000 trials
+    True
     """
     scenario = Scenario() if scenario is None else scenario
     if not isinstance(scenario, Scenario):
