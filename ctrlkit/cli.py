@@ -402,7 +402,11 @@ def _table2_markdown(table2, report2) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``ctrlkit`` command."""
-    parser = _Parser(prog="ctrlkit", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="ctrlkit",
+        description="Control design from specifications, minimum-energy plans, and the Monte Carlo "
+        "comparison of 'Autonomous Vehicle Control Comparison' (Vehicles, 2022).",
+    )
     parser.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _add_design(sub)
