@@ -63,6 +63,17 @@ class Accumulator:
         return self.comoment / (self.count - 1)
 
 
+def block_accumulators(samples: NDArray[np.float64], diverged: NDArray[np.bool_], sizes) -> list[Accumulator]:
+    """One :class:`Accumulator` per consecutive block of ``sizes`` rows, counting trials that did not
+    diverge. Merging them in order gives statistics that depend only on the blocks, not on the chunking."""
+    accs, start = [], 0
+    for size in sizes:
+        sl = slice(start, start + size)
+        accs.append(Accumulator.from_samples(samples[sl], ~diverged[sl]))
+        start += size
+    return accs
+
+
 @dataclass(frozen=True)
 class Moments:
     """Mean and standard deviation (ddof = 1) of one figure of merit over ``count`` trials."""

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from ctrlkit import _engine, _io
 from ctrlkit import _validation as v
-from ctrlkit._stats import METRICS, Accumulator, MethodStatistics
+from ctrlkit._stats import METRICS, Accumulator, MethodStatistics, block_accumulators
 from ctrlkit.controllers import ALL_METHODS, METHODS, Controller, make_controller
 from ctrlkit.optimal import RTOC_SOLVERS
 from ctrlkit.scenario import Scenario
@@ -287,11 +287,7 @@ def _run_chunk(scenario: Scenario, controllers: dict[str, Controller], blocks: r
         run = _engine.integrate(ctrl, scenario, draws)
         seconds = time.perf_counter() - start
         samples = np.column_stack([run.final_state_error, run.final_rate_error, run.cost])
-        accs, start = [], 0
-        for b in blocks:
-            sl = slice(start, start + sizes[b])
-            accs.append(Accumulator.from_samples(samples[sl], ~run.diverged[sl]))
-            start += sizes[b]
+        accs = block_accumulators(samples, run.diverged, [sizes[b] for b in blocks])
         out[label] = (accs, samples if keep else None, seconds)
     return out
 

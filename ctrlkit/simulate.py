@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctrlkit import _engine
-from ctrlkit._stats import Accumulator, MethodStatistics
+from ctrlkit._stats import Accumulator, MethodStatistics, block_accumulators
 from ctrlkit.controllers import Controller, make_controller
 from ctrlkit.scenario import Scenario
 
@@ -68,11 +68,8 @@ class SimulationResult:
         diverge, merged block by block (the same numbers :func:`ctrlkit.compare` reports)."""
         samples = np.column_stack([self.final_state_error, self.final_rate_error, self.cost])
         acc = Accumulator.empty(3)
-        start = 0
-        for size in _engine.block_sizes(self.scenario.trials):
-            sl = slice(start, start + size)
-            acc = acc.merge(Accumulator.from_samples(samples[sl], ~self.diverged[sl]))
-            start += size
+        for block in block_accumulators(samples, self.diverged, _engine.block_sizes(self.scenario.trials)):
+            acc = acc.merge(block)
         return MethodStatistics.from_accumulator(self.method, acc)
 
     def to_pandas(self):
