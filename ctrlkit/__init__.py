@@ -41,6 +41,16 @@ from ctrlkit.specs import PVDesign, SecondOrderSpec, StepInfo, design_pv, pv_clo
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    # ctrlkit.symbolic imports sympy: load it on first use (ck.symbolic or import ctrlkit.symbolic), never
+    # with ctrlkit itself. It stays out of __all__ so that "from ctrlkit import *" does not load it either.
+    if name == "symbolic":
+        import importlib
+
+        return importlib.import_module("ctrlkit.symbolic")
+    raise AttributeError(f"module 'ctrlkit' has no attribute {name!r}")
+
 __all__ = [
     "ALL_METHODS",
     "METHODS",

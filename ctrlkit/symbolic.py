@@ -548,6 +548,11 @@ class PontryaginProblem:
         )
 
     @property
+    def in_time(self) -> dict[sp.Symbol, sp.Expr]:
+        """Each state, costate and control symbol mapped to its function of time, ``theta -> theta(t)``."""
+        return {**self._x_of_t, **self._lam_of_t, **self._u_of_t}
+
+    @property
     def conditions(self) -> tuple[Relation, ...]:
         """Every necessary condition, in the order the report lists them."""
         return (

@@ -20,6 +20,10 @@ from pathlib import Path
 import sympy as sp
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # so that it runs from a clone without installing ctrlkit
+
+from ctrlkit.symbolic import pontryagin  # noqa: E402
+
 TARGET = ROOT / "ctrlkit" / "_generated" / "min_energy.py"
 
 # ----------------------------------------------------------------------------------------------------------
@@ -30,29 +34,38 @@ I = sp.Symbol("I", positive=True)  # inertia  # noqa: E741
 theta0, omega0, thetaf, omegaf = sp.symbols("theta_0 omega_0 theta_f omega_f", real=True)
 theta, omega, tau = sp.symbols("theta omega tau", real=True)  # state and control, as H's arguments
 c1, c2, c3, c4 = sp.symbols("c1:5", real=True)
-lam_theta = sp.Function("lambda_theta", real=True)(t)
-lam_omega = sp.Function("lambda_omega", real=True)(t)
 
 # ----------------------------------------------------------------------------------------------------------
-# Step 1. The Hamiltonian (paper, eqs. 4-6): running cost F, dynamics f, H = F + lambda^T f.
-F = tau**2 / 2
-f = sp.Matrix([omega, tau / I])
-lam = sp.Matrix([lam_theta, lam_omega])
-H = F + (lam.T * f)[0]
+# Step 1. The problem, stated to ctrlkit.symbolic (the tool users get): dynamics f, running cost F, from
+# (theta0, omega0) at t0 to the fixed (thetaf, omegaf) at tf = t0 + T. It forms the Hamiltonian
+# (paper, eqs. 4-6): H = F + lambda^T f.
+fixed_problem = pontryagin(
+    [omega, tau / I],
+    tau**2 / 2,
+    [theta, omega],
+    tau,
+    t,
+    initial_state=[theta0, omega0],
+    fixed_final_state=[thetaf, omegaf],
+    initial_time=t0,
+    final_time=t0 + T,
+)
+H = fixed_problem.hamiltonian
+lam_theta_sym, lam_omega_sym = fixed_problem.costate  # lambda_theta, lambda_omega as H's arguments
+lam_theta = fixed_problem.in_time[lam_theta_sym]  # ... and as functions of t
+lam_omega = fixed_problem.in_time[lam_omega_sym]
+assert sp.expand(H - (tau**2 / 2 + lam_theta_sym * omega + lam_omega_sym * tau / I)) == 0
 
 # ----------------------------------------------------------------------------------------------------------
-# Step 2. Minimize the Hamiltonian over tau (eq. 7). H is a convex quadratic in tau (d2H/dtau2 = 1 > 0),
-# so the stationary point is the minimum.
-assert sp.diff(H, tau, 2) == 1
-(tau_of_lambda,) = sp.solve(sp.Eq(sp.diff(H, tau), 0), tau)
-assert sp.simplify(tau_of_lambda + lam_omega / I) == 0  # tau* = -lambda_omega / I
+# Step 2. Minimize the Hamiltonian over tau (eq. 7). H is a convex quadratic in tau (d2H/dtau2 = 1 > 0,
+# the Legendre-Clebsch condition), so the stationary point is the minimum.
+assert fixed_problem.legendre_clebsch == sp.Matrix([[1]])
+tau_of_lambda = fixed_problem.control_law[tau]
+assert sp.simplify(tau_of_lambda + lam_omega_sym / I) == 0  # tau* = -lambda_omega / I
 
 # ----------------------------------------------------------------------------------------------------------
 # Step 3. The adjoint equations lambda' = -dH/dx (eqs. 8-9), solved with dsolve.
-adjoint = [
-    sp.Eq(lam_theta.diff(t), -sp.diff(H, theta)),
-    sp.Eq(lam_omega.diff(t), -sp.diff(H, omega)),
-]
+adjoint = [sp.Eq(r.lhs, r.rhs) for r in fixed_problem.adjoint]
 adjoint_solution = {eq.lhs: eq.rhs for eq in sp.dsolve(adjoint)}
 # dsolve names its own constants; express them in the paper's c1, c2 with s = t - t0:
 # lambda_theta = c1, lambda_omega = -c1*(t - t0) + c2.
@@ -69,7 +82,7 @@ assert sp.simplify(lambda_theta_t - c1) == 0
 assert sp.simplify(lambda_omega_t - (-c1 * (t - t0) + c2)) == 0
 
 # The optimal control in the time since the start, s = t - t0: tau* = (c1*s - c2)/I (eq. 10).
-tau_star = sp.expand(tau_of_lambda.subs(lam_omega, lambda_omega_t).subs(t, s + t0))
+tau_star = sp.expand(tau_of_lambda.subs(lam_omega_sym, lambda_omega_t).subs(t, s + t0))
 assert sp.simplify(tau_star - (c1 * s - c2) / I) == 0
 
 # ----------------------------------------------------------------------------------------------------------
@@ -83,44 +96,34 @@ assert sp.expand(I**2 * omega_star - (c1 * s**2 / 2 - c2 * s + c3)) == 0
 assert sp.expand(I**2 * theta_star - (c1 * s**3 / 6 - c2 * s**2 / 2 + c3 * s + c4)) == 0
 
 # ----------------------------------------------------------------------------------------------------------
-# Step 5. Terminal transversality of the endpoint Lagrangian E_bar = E + nu^T e (eqs. 14-17):
-# lambda(tf) = dE_bar/dx(tf).
-theta_T, omega_T = sp.symbols("theta_T omega_T", real=True)  # the terminal state x(tf)
-nu_theta, nu_omega = sp.symbols("nu_theta nu_omega", real=True)
-x_T = sp.Matrix([theta_T, omega_T])
-lambda_at_T = sp.Matrix([lambda_theta_t, lambda_omega_t]).subs(t, T + t0)
-state_at = {  # theta*(s), omega*(s) at the start and the end of the horizon
-    "start": (theta_star.subs(s, 0), omega_star.subs(s, 0)),
-    "end": (theta_star.subs(s, T), omega_star.subs(s, T)),
+# Step 5. The boundary conditions (eqs. 14-17). With the endpoint Lagrangian E_bar = E + nu^T e, the
+# transversality condition is lambda(tf) = dE_bar/dx(tf). The extremal of steps 3-4, in t, c1..c4 unknown:
+extremal = {
+    "x": [theta_star.subs(s, t - t0), omega_star.subs(s, t - t0)],
+    "costate": [lambda_theta_t, lambda_omega_t],
 }
-initial_conditions = [
-    sp.Eq(state_at["start"][0], theta0),
-    sp.Eq(state_at["start"][1], omega0),
-]
 
 
-def transversality(E_bar: sp.Expr) -> list[sp.Eq]:
-    """lambda(tf) = dE_bar/dx(tf), evaluated on the optimal trajectory."""
-    grad = sp.Matrix([sp.diff(E_bar, x) for x in x_T])
-    on_trajectory = {theta_T: state_at["end"][0], omega_T: state_at["end"][1]}
-    return [sp.Eq(lambda_at_T[i], grad[i].subs(on_trajectory)) for i in range(2)]
+def boundary_equations(problem) -> list[sp.Eq]:
+    """The problem's boundary conditions on the extremal: equations in c1..c4."""
+    sides = problem.residuals(**extremal)
+    names = [
+        r.name for r in (*problem.initial_conditions, *problem.final_conditions, *problem.transversality)
+    ]
+    return [sp.Eq(*sides[name]) for name in names]
 
 
 # 5a. Fixed endpoints (the paper's case): E = 0, e = x(tf) - (thetaf, omegaf) = 0. Transversality only says
-# lambda(tf) = nu, which introduces two multipliers for two equations: it adds nothing. The endpoint
-# constraints close the system, and nu comes out afterwards as lambda(tf).
-e = x_T - sp.Matrix([thetaf, omegaf])
-E_bar_fixed = 0 + (sp.Matrix([nu_theta, nu_omega]).T * e)[0]
-fixed_system = [
-    *initial_conditions,
-    sp.Eq(state_at["end"][0], thetaf),
-    sp.Eq(state_at["end"][1], omegaf),
-    *transversality(E_bar_fixed),
-]
-fixed = sp.solve(fixed_system, [c1, c2, c3, c4, nu_theta, nu_omega], dict=True)
+# lambda(tf) = nu, which introduces two multipliers for two equations: it adds nothing, so the tool lists
+# lambda(tf) as free and x(tf) = (thetaf, omegaf) as the final conditions instead. Those close the system,
+# and nu comes out afterwards as lambda(tf).
+assert [r.name for r in fixed_problem.final_conditions] == ["final theta", "final omega"]
+assert fixed_problem.transversality == ()
+fixed_system = boundary_equations(fixed_problem)
+fixed = sp.solve(fixed_system, [c1, c2, c3, c4], dict=True)
 assert len(fixed) == 1, "the fixed-endpoint problem has a unique extremal"
 fixed_c = {k: sp.factor(fixed[0][k]) for k in (c1, c2, c3, c4)}
-nu_fixed = (fixed[0][nu_theta], fixed[0][nu_omega])
+nu_fixed = tuple(sp.factor(lam.subs(t, t0 + T).subs(fixed_c)) for lam in extremal["costate"])
 
 # The paper's eq. (12) for I = 1, t0 = 0: c1 = 12 (theta0 - thetaf)/T^3 + 6 (omega0 + omegaf)/T^2 and
 # c2 = 6 (theta0 - thetaf)/T^2 + (4 omega0 + 2 omegaf)/T. (The paper prints "4 omega0 - 2 omegaf": a sign
@@ -132,15 +135,39 @@ assert sp.simplify(fixed_c[c2] - I**2 * paper_c2) == 0
 assert sp.simplify(fixed_c[c2] - (fixed_c[c1] * T / 2 + I**2 * (omega0 - omegaf) / T)) == 0
 assert fixed_c[c3] == I**2 * omega0 and fixed_c[c4] == I**2 * theta0  # eq. (11)
 
+# The tool's check of the result: every condition holds for the derived c1..c4; with the printed c2 the two
+# final conditions fail, by residuals proportional to omegaf (the paper's runs have omegaf = 0).
+on_fixed = {k: [e.subs(fixed_c) for e in v] for k, v in extremal.items()}
+assert fixed_problem.check(**on_fixed).holds
+printed = {c1: I**2 * paper_c1, c2: I**2 * (paper_c2 - 4 * omegaf / T), c3: I**2 * omega0, c4: I**2 * theta0}
+report = fixed_problem.check(**{k: [e.subs(printed) for e in v] for k, v in extremal.items()})
+assert [c.name for c in report.failed] == ["final theta", "final omega"]
+assert all(sp.simplify(c.residual.subs(omegaf, 0)) == 0 for c in report.failed)
+
 # 5b. Free endpoint with a terminal penalty E = w/2 [(theta(tf) - theta_tgt)^2 + (omega(tf) - omega_tgt)^2]
-# and no endpoint constraint: now transversality is what closes the system.
+# and no endpoint constraint: now transversality lambda(tf) = dE/dx(tf) is what closes the system.
 w = sp.Symbol("w", positive=True)
 theta_tgt, omega_tgt = sp.symbols("theta_tgt omega_tgt", real=True)
-E_free = w / 2 * ((theta_T - theta_tgt) ** 2 + (omega_T - omega_tgt) ** 2)
-free_system = [*initial_conditions, *transversality(E_free)]
+free_problem = pontryagin(
+    [omega, tau / I],
+    tau**2 / 2,
+    [theta, omega],
+    tau,
+    t,
+    terminal_cost=w / 2 * ((theta - theta_tgt) ** 2 + (omega - omega_tgt) ** 2),
+    initial_state=[theta0, omega0],
+    initial_time=t0,
+    final_time=t0 + T,
+)
+assert [r.name for r in free_problem.transversality] == [
+    "transversality lambda_theta(tf)",
+    "transversality lambda_omega(tf)",
+]
+free_system = boundary_equations(free_problem)
 free = sp.solve(free_system, [c1, c2, c3, c4], dict=True)
 assert len(free) == 1
 free_c = {k: sp.factor(sp.simplify(free[0][k])) for k in (c1, c2, c3, c4)}
+assert free_problem.check(**{k: [e.subs(free_c) for e in v] for k, v in extremal.items()}).holds
 # As w -> oo the penalty becomes the constraint: the free plan tends to the fixed one.
 for k in (c1, c2):
     limit = sp.limit(free_c[k], w, sp.oo)
