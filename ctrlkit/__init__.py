@@ -51,6 +51,7 @@ def __getattr__(name: str):
         return importlib.import_module("ctrlkit.symbolic")
     raise AttributeError(f"module 'ctrlkit' has no attribute {name!r}")
 
+
 __all__ = [
     "ALL_METHODS",
     "METHODS",
