@@ -143,7 +143,7 @@ class ConditionCheck:
         verdict = "holds" if self.holds else "FAILS"
         if self.method == "numeric":
             how = (
-                f"numeric check (simplify inconclusive): max relative residual {self.max_residual:.3g}"
+                f"numeric check, simplify gave no exact value: max relative residual {self.max_residual:.3g}"
                 f" vs tolerance {self.tolerance:.3g}"
             )
         else:
@@ -668,11 +668,12 @@ class PontryaginProblem:
     ) -> CheckReport:
         """Check a claimed solution against every necessary condition.
 
-        Each residual ``lhs - rhs`` is simplified; if it simplifies to zero the condition holds, if to a
-        nonzero number it fails. Otherwise (simplification inconclusive) it is evaluated at 16 random draws of
-        its symbols (a seeded generator; positive symbols in [0.5, 2], others in [-2, 2]) times 33 times in
-        ``[t0, tf]``, and holds when ``|lhs - rhs| <= tolerance * max(1, |lhs|, |rhs|)`` at every sample; the
-        report says which conditions took that path.
+        Each residual ``lhs - rhs`` is simplified; if it simplifies to zero the condition holds, if to an
+        exact nonzero number it fails. Otherwise (an expression, or a float from a numeric claim) it is
+        evaluated at 16 random draws of its symbols (a seeded generator; positive symbols in [0.5, 2], others
+        in [-2, 2]) times 33 times in ``[t0, tf]``, and holds when
+        ``|lhs - rhs| <= tolerance * max(1, |lhs|, |rhs|)`` at every sample; the report says which conditions
+        took that path.
 
         Parameters
         ----------
@@ -724,7 +725,8 @@ class PontryaginProblem:
             residual = sp.factor(sp.simplify(lhs - rhs))
             if residual == 0:
                 checks.append(ConditionCheck(r, True, sp.S.Zero, "symbolic"))
-            elif residual.is_number and residual.is_zero is False:
+            elif residual.is_number and not residual.has(sp.Float) and residual.is_zero is False:
+                # an exact nonzero number; a float one (rounding of a numeric claim) goes to the numeric path
                 checks.append(ConditionCheck(r, False, residual, "symbolic"))
             else:
                 worst = self._numeric_residual(lhs, rhs, rng, boundary or {})
