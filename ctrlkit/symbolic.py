@@ -63,7 +63,7 @@ _KINDS = ("definition", "state equation", "stationarity", "adjoint", "initial", 
 
 # ----------------------------------------------------------------------------------------------------------
 # Named relations and check reports
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Relation:
     """One named relation ``lhs = rhs`` of the necessary conditions, printable as text and as LaTeX.
 
@@ -97,6 +97,9 @@ class Relation:
 
     def __str__(self) -> str:
         return f"{self.name}: {sp.sstr(self.lhs)} = {sp.sstr(self.rhs)}"
+
+    def __repr__(self) -> str:
+        return f"<Relation {self}>"
 
     def _repr_latex_(self) -> str:
         return rf"$\text{{{_latex_text(self.name)}:}}\quad {sp.latex(self.equation)}$"
@@ -143,8 +146,8 @@ class ConditionCheck:
         verdict = "holds" if self.holds else "FAILS"
         if self.method == "numeric":
             how = (
-                f"numeric check, simplify gave no exact value: max relative residual {self.max_residual:.3g}"
-                f" vs tolerance {self.tolerance:.3g}"
+                f"numerically, at sampled values: max relative residual {self.max_residual:.3g}, tolerance "
+                f"{self.tolerance:.3g}" + ("; simplify did not reach an exact 0" if self.holds else "")
             )
         else:
             how = "simplifies to 0" if self.holds else "symbolic"
