@@ -385,3 +385,48 @@ def test_an_unsolvable_stationarity_condition_says_so():
         p.boundary_value_problem({})
     with pytest.raises(ValueError, match="u is needed"):
         p.check(x=[0, 0], costate=[0, 0])
+
+
+def test_rigid_body_extremal_beats_the_eigenaxis_plan_for_the_default_diagonal_slew():
+    """RIGID_BODY.md's default manoeuvre (1 rad about the body diagonal, J0 = diag(1, 1.5, 2), 1 s): its
+    eigenaxis plan is feasible but, for a non-spherical body, not the minimum-energy one. The Pontryagin
+    extremal must cost no more, and its control, integrated by solve_ivp, must reach the target."""
+    from scipy.integrate import solve_ivp, trapezoid
+    from scipy.interpolate import CubicSpline
+
+    sigma_BN = sp.Matrix(sp.symbols("sigma_BN_1:4", real=True))
+    omega_BN_B = sp.Matrix(sp.symbols("omega_BN_B_1:4", real=True))
+    torque = sp.Matrix(sp.symbols("tau_1:4", real=True))
+    J = sp.diag(1, sp.Rational(3, 2), 2)
+    cross = sp.Matrix(
+        [[0, -sigma_BN[2], sigma_BN[1]], [sigma_BN[2], 0, -sigma_BN[0]], [-sigma_BN[1], sigma_BN[0], 0]]
+    )
+    B = (1 - (sigma_BN.T * sigma_BN)[0]) * sp.eye(3) + 2 * cross + 2 * sigma_BN * sigma_BN.T
+    f = sp.Matrix([B * omega_BN_B / 4, J.inv() * (torque - omega_BN_B.cross(J * omega_BN_B))])
+    sf = np.tan(1 / 4) / np.sqrt(3)
+    p = pontryagin(
+        f,
+        (torque.T * torque)[0] / 2,
+        [*sigma_BN, *omega_BN_B],
+        list(torque),
+        t,
+        initial_state=[0] * 6,
+        fixed_final_state=[sf, sf, sf, 0, 0, 0],
+        initial_time=0,
+        final_time=1,
+    )
+    bvp = p.boundary_value_problem()
+    res = bvp.solve(tol=1e-9)
+    tt = np.linspace(0, 1, 20001)
+    u = bvp.control(tt, res.sol(tt))
+    cost_extremal = trapezoid((u**2).sum(axis=0) / 2, tt)
+    # the eigenaxis plan of RIGID_BODY.md: tau* = J0 e phi'' + (e phi') x J0 (e phi'), phi = 3 s^2 - 2 s^3
+    e, J0 = np.ones(3) / np.sqrt(3), np.diag([1.0, 1.5, 2.0])
+    rate = np.outer(e, 6 * tt - 6 * tt**2)
+    tau_eig = np.outer(J0 @ e, 6 - 12 * tt) + np.cross(rate.T, (J0 @ rate).T).T
+    cost_eigenaxis = trapezoid((tau_eig**2).sum(axis=0) / 2, tt)
+    assert cost_extremal < cost_eigenaxis - 0.1  # measured 14.183 vs 14.671 (trapezoid error ~1e-7)
+    u_of_t = CubicSpline(tt, u, axis=1)
+    rhs = sp.lambdify([t, *sigma_BN, *omega_BN_B, *torque], list(f))
+    ivp = solve_ivp(lambda s, y: rhs(s, *y, *u_of_t(s)), (0, 1), np.zeros(6), rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(ivp.y[:, -1], [sf, sf, sf, 0, 0, 0], atol=1e-8)
