@@ -85,10 +85,10 @@ class Relation:
     lhs: sp.Expr
     rhs: sp.Expr
     at: str = "t"
-    # residual = d/dt(claim of _derivative_of) - _expr, all in the plain symbols (x, u, lambda); evaluated at
-    # ``at``; _derivative_of is None for an algebraic condition (residual = _expr)
+    # in the plain symbols (x, u, lambda): on [t0, tf], residual = d/dt(claim of _variable) - _expr, or
+    # _expr alone when _variable is None; at t0 or tf, _expr = _variable - (its boundary value)
     _expr: sp.Expr = field(default=sp.S.Zero, repr=False)
-    _derivative_of: sp.Symbol | None = field(default=None, repr=False)
+    _variable: sp.Symbol | None = field(default=None, repr=False)
 
     @property
     def equation(self) -> sp.Eq:
@@ -475,7 +475,7 @@ class PontryaginProblem:
                 sp.Derivative(self._x_of_t[x], t),
                 of_t(f),
                 _expr=f,
-                _derivative_of=x,
+                _variable=x,
             )
             for x, f in zip(self.state, self.dynamics, strict=True)
         )
@@ -491,7 +491,7 @@ class PontryaginProblem:
                 sp.Derivative(self._lam_of_t[lm], t),
                 of_t(-sp.diff(H, x)),
                 _expr=-sp.diff(H, x),
-                _derivative_of=lm,
+                _variable=lm,
             )
             for x, lm in zip(self.state, self.costate, strict=True)
         )
@@ -504,6 +504,7 @@ class PontryaginProblem:
                 x0,
                 at="t0",
                 _expr=x - x0,
+                _variable=x,
             )
             for x, x0 in zip(self.state, self.initial_state, strict=True)
         )
@@ -511,7 +512,9 @@ class PontryaginProblem:
         at_tf = {x: sp.Function(x.name, real=True)(tf) for x in self.state}
         for x, lm, xf in zip(self.state, self.costate, fixed, strict=True):
             if xf is not None:
-                final.append(Relation(f"final {x}", "final", at_tf[x], xf, at="tf", _expr=x - xf))
+                final.append(
+                    Relation(f"final {x}", "final", at_tf[x], xf, at="tf", _expr=x - xf, _variable=x)
+                )
             else:
                 dphi = sp.diff(self.terminal_cost, x)
                 transversality.append(
@@ -522,6 +525,7 @@ class PontryaginProblem:
                         dphi.subs(at_tf, simultaneous=True),
                         at="tf",
                         _expr=lm - dphi,
+                        _variable=lm,
                     )
                 )
         self.final_conditions = tuple(final)
@@ -642,22 +646,16 @@ class PontryaginProblem:
         for r in self.conditions:
             if r.at == "t":
                 rhs = r._expr.subs(claims, simultaneous=True)
-                lhs = sp.diff(claims[r._derivative_of], t) if r._derivative_of is not None else sp.S.Zero
+                lhs = sp.diff(claims[r._variable], t) if r._variable is not None else sp.S.Zero
             else:
                 when = self.initial_time if r.at == "t0" else self.final_time
                 at_time = {k: v.subs(t, when) for k, v in claims.items()}
                 # _expr = (x or lambda) - target: split it back into its two sides
-                var = self._boundary_variable(r)
+                var = r._variable
                 lhs = at_time[var]
                 rhs = (var - r._expr).subs(at_time, simultaneous=True)
             out[r.name] = (sp.sympify(lhs).subs(subs), sp.sympify(rhs).subs(subs))
         return out
-
-    def _boundary_variable(self, r: Relation) -> sp.Symbol:
-        word = r.name.split()[1]
-        if r.kind == "transversality":
-            return self.costate[[lm.name for lm in self.costate].index(word[: -len("(tf)")])]
-        return self.state[[s.name for s in self.state].index(word)]
 
     def check(
         self,
@@ -732,37 +730,49 @@ class PontryaginProblem:
                 # an exact nonzero number; a float one (rounding of a numeric claim) goes to the numeric path
                 checks.append(ConditionCheck(r, False, residual, "symbolic"))
             else:
-                worst = self._numeric_residual(lhs, rhs, rng, boundary or {})
+                worst = self._numeric_residual(r.name, lhs, rhs, rng, boundary or {})
                 holds = bool(worst <= tolerance)
                 checks.append(ConditionCheck(r, holds, residual, "numeric", float(worst), tolerance))
         return CheckReport(tuple(checks))
 
     def _numeric_residual(
-        self, lhs: sp.Expr, rhs: sp.Expr, rng: np.random.Generator, boundary: Mapping
+        self, name: str, lhs: sp.Expr, rhs: sp.Expr, rng: np.random.Generator, boundary: Mapping
     ) -> float:
+        """max |lhs - rhs| / max(1, |lhs|, |rhs|) over 16 draws of the symbols x 33 times in [t0, tf]."""
         t = self.time
         t0 = sp.sympify(self.initial_time).subs(boundary)
         tf = sp.sympify(self.final_time).subs(boundary)
         symbols = sorted(
             (lhs.free_symbols | rhs.free_symbols | t0.free_symbols | tf.free_symbols) - {t}, key=str
         )
-        args = [t, *symbols]
-        f_l, f_r = (sp.lambdify(args, e, modules="numpy") for e in (lhs, rhs))
-        f_t = sp.lambdify(symbols, [t0, tf], modules="numpy")
-        worst = 0.0
+        undecidable = (
+            f"cannot decide the condition {name!r}: simplify left lhs - rhs = {sp.sstr(lhs - rhs)}, and it"
+        )
+        try:
+            f_l, f_r = (sp.lambdify([t, *symbols], e, modules="numpy") for e in (lhs, rhs))
+            f_t = sp.lambdify(symbols, [t0, tf], modules="numpy")
+        except Exception as exc:  # an undefined function in a claim, for instance
+            raise ValueError(f"{undecidable} cannot be evaluated numerically ({exc})") from None
+        worst, finite, total = 0.0, 0, 0
         for _ in range(16):
             vals = [rng.uniform(0.5, 2.0) if s.is_positive else rng.uniform(-2.0, 2.0) for s in symbols]
-            a, b = (float(v) for v in f_t(*vals))
+            a, b = (float(np.real(v)) for v in f_t(*vals))
             if not b > a:
                 a, b = min(a, b), max(a, b) + 1.0
-            times = np.linspace(a, b, 33).astype(complex)
-            with np.errstate(all="ignore"):
-                lv = np.broadcast_to(f_l(times, *vals), times.shape)
-                rv = np.broadcast_to(f_r(times, *vals), times.shape)
+            times = np.linspace(a, b, 33).astype(complex)  # complex: sqrt or log of a negative sample is fine
+            try:
+                with np.errstate(all="ignore"):
+                    lv = np.broadcast_to(f_l(times, *vals), times.shape)
+                    rv = np.broadcast_to(f_r(times, *vals), times.shape)
+            except Exception as exc:
+                raise ValueError(f"{undecidable} cannot be evaluated numerically ({exc})") from None
             rel = np.abs(lv - rv) / np.maximum(1.0, np.maximum(np.abs(lv), np.abs(rv)))
-            if not np.all(np.isfinite(rel)):
-                return float("inf")
-            worst = max(worst, float(rel.max()))
+            ok = np.isfinite(rel)  # a singular sample (a pole at an end point) is skipped, not counted
+            finite, total = finite + int(ok.sum()), total + rel.size
+            if ok.any():
+                worst = max(worst, float(rel[ok].max()))
+        if finite < 0.9 * total:
+            raise ValueError(f"{undecidable} is not finite at {total - finite} of {total} sample points")
         return worst
 
     # ------------------------------------------------------------------------------------------------------
@@ -779,7 +789,7 @@ class PontryaginProblem:
         eqs = []
         for r in (*self.state_equations, *self.adjoint):
             rhs = r._expr.subs(law, simultaneous=True).subs(in_time, simultaneous=True)
-            eqs.append(sp.Eq(sp.Derivative(in_time[r._derivative_of], t), rhs))
+            eqs.append(sp.Eq(sp.Derivative(in_time[r._variable], t), rhs))
         return eqs
 
     def _parameter_values(self, parameters: Mapping | None) -> dict:

@@ -430,3 +430,11 @@ def test_rigid_body_extremal_beats_the_eigenaxis_plan_for_the_default_diagonal_s
     rhs = sp.lambdify([t, *sigma_BN, *omega_BN_B, *torque], list(f))
     ivp = solve_ivp(lambda s, y: rhs(s, *y, *u_of_t(s)), (0, 1), np.zeros(6), rtol=1e-11, atol=1e-12)
     np.testing.assert_allclose(ivp.y[:, -1], [sf, sf, sf, 0, 0, 0], atol=1e-8)
+
+
+def test_an_undecidable_condition_is_a_clear_error_not_a_verdict():
+    g = sp.Function("g")(t)  # an unknown function in the claim: neither simplify nor sampling can decide
+    p = double_integrator()
+    claim = plan_claim(PAPER_C1, CORRECTED_C2)
+    with pytest.raises(ValueError, match="cannot decide the condition 'state equation theta'"):
+        p.check(x=[claim["x"][0] + g, claim["x"][1]], costate=claim["costate"])
