@@ -684,7 +684,8 @@ class PontryaginProblem:
         costate : mapping or sequence
             The claimed costate, likewise (keys ``lambda_<state>``).
         u : mapping, sequence or None
-            The claimed control; None: the control law evaluated on the claimed state and costate.
+            The claimed control; None: the control law evaluated on the claimed state and costate (then
+            stationarity holds by construction: pass ``u`` to check a claimed control as well).
         boundary : mapping or None
             Values substituted for the problem's symbols (boundary data, horizon, parameters) before checking,
             e.g. ``{omega_f: 0}`` to check a claim only in that case.
@@ -969,9 +970,10 @@ def pontryagin(
     fixed_final_state : sequence of n (expression or None), optional
         ``xf``, None where the final component is free; default all free.
     initial_state : sequence of n expressions, optional
-        ``x0``; default symbols ``<state>_0``.
+        ``x0``; default ``Symbol("<state>_0", real=True)`` for each state.
     initial_time, final_time : expression, optional
-        ``t0``, ``tf`` (numbers or symbols); default symbols ``t_0``, ``t_f``.
+        ``t0``, ``tf`` (numbers or symbols, fixed); default ``Symbol("t_0", real=True)`` and
+        ``Symbol("t_f", real=True)``.
 
     Returns
     -------
