@@ -49,6 +49,7 @@ import numpy as np
 import sympy as sp
 
 __all__ = [
+    "BoundaryValueExpressions",
     "BoundaryValueProblem",
     "CheckReport",
     "ConditionCheck",
@@ -233,6 +234,40 @@ def _vectorized(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol]) -> Callable
         return np.stack([np.broadcast_to(np.asarray(o, dtype=float), shape) for o in out])
 
     return evaluate
+
+
+@dataclass(frozen=True, eq=False)
+class BoundaryValueExpressions:
+    """The TPBVP in SymPy (from :meth:`PontryaginProblem.boundary_value_expressions`).
+
+    Attributes
+    ----------
+    y : tuple of sympy.Symbol
+        The unknowns ``(x, lambda)``.
+    rhs, jacobian : sympy.Matrix
+        ``y' = rhs(t, y)`` (control law substituted) and ``d rhs / dy``.
+    ya, yb : tuple of sympy.Symbol
+        ``y(t0)`` and ``y(tf)``, the boundary residuals' arguments.
+    bc, bc_jacobian_a, bc_jacobian_b : sympy.Matrix
+        The ``2n`` boundary residuals (initial, then final or transversality) and their Jacobians in ``ya``
+        and ``yb``.
+    control : dict
+        The control law ``{u_j: u_j*(x, lambda, t)}``.
+    t0, tf : sympy.Expr
+        The horizon.
+    """
+
+    y: tuple
+    rhs: sp.Matrix
+    jacobian: sp.Matrix
+    ya: tuple
+    yb: tuple
+    bc: sp.Matrix
+    bc_jacobian_a: sp.Matrix
+    bc_jacobian_b: sp.Matrix
+    control: dict
+    t0: sp.Expr
+    tf: sp.Expr
 
 
 @dataclass(frozen=True, eq=False)
@@ -840,6 +875,42 @@ class PontryaginProblem:
         us = {k: sp.simplify(v.subs({**xs, **lams}, simultaneous=True).subs(values)) for k, v in law.items()}
         return Extremal(state=xs, costate=lams, control=us)
 
+    def boundary_value_expressions(self, parameters: Mapping | None = None) -> BoundaryValueExpressions:
+        """The TPBVP for ``y = (x, lambda)`` as SymPy expressions, for code generation or inspection.
+
+        ``parameters`` (numbers or expressions) are substituted; symbols left free stay free. This is what
+        :meth:`boundary_value_problem` lambdifies; a derivation that writes its own code prints these.
+        """
+        values = self._parameter_values(parameters)
+        law = self._require_control_law()
+        n = len(self.state)
+        y = (*self.state, *self.costate)
+        rhs = sp.Matrix(
+            [
+                sp.sympify(r._expr).subs(law, simultaneous=True).subs(values)
+                for r in (*self.state_equations, *self.adjoint)
+            ]
+        )
+        ya = sp.symbols(f"ya0:{2 * n}", real=True)
+        yb = sp.symbols(f"yb0:{2 * n}", real=True)
+        at_a, at_b = dict(zip(y, ya, strict=True)), dict(zip(y, yb, strict=True))
+        bcs = [r._expr.subs(at_a, simultaneous=True) for r in self.initial_conditions]
+        bcs += [r._expr.subs(at_b, simultaneous=True) for r in (*self.final_conditions, *self.transversality)]
+        bc = sp.Matrix([x.subs(values) for x in bcs])
+        return BoundaryValueExpressions(
+            y=y,
+            rhs=rhs,
+            jacobian=rhs.jacobian(y),
+            ya=ya,
+            yb=yb,
+            bc=bc,
+            bc_jacobian_a=bc.jacobian(ya),
+            bc_jacobian_b=bc.jacobian(yb),
+            control={u: sp.sympify(v).subs(values) for u, v in law.items()},
+            t0=sp.sympify(self.initial_time).subs(values),
+            tf=sp.sympify(self.final_time).subs(values),
+        )
+
     def boundary_value_problem(self, parameters: Mapping | None = None) -> BoundaryValueProblem:
         """The TPBVP for ``y = (x, lambda)`` as numpy callables for :func:`scipy.integrate.solve_bvp`.
 
@@ -865,41 +936,26 @@ class PontryaginProblem:
         0.15625
         """
         values = self._parameter_values(parameters)
-        law = self._require_control_law()
+        e = self.boundary_value_expressions(values)
+        t, y, ya, yb = self.time, e.y, e.ya, e.yb
         n = len(self.state)
-        t = self.time
-        y = (*self.state, *self.costate)
-        rhs = [
-            sp.sympify(r._expr).subs(law, simultaneous=True).subs(values)
-            for r in (*self.state_equations, *self.adjoint)
-        ]
-        ya = sp.symbols(f"ya0:{2 * n}", real=True)
-        yb = sp.symbols(f"yb0:{2 * n}", real=True)
-        at_a, at_b = dict(zip(y, ya, strict=True)), dict(zip(y, yb, strict=True))
-        bcs = [r._expr.subs(at_a, simultaneous=True) for r in self.initial_conditions]
-        bcs += [r._expr.subs(at_b, simultaneous=True) for r in (*self.final_conditions, *self.transversality)]
-        bcs = [e.subs(values) for e in bcs]
-        t0 = sp.sympify(self.initial_time).subs(values)
-        tf = sp.sympify(self.final_time).subs(values)
         allowed = {t, *y, *ya, *yb}
-        unknown = set().union(*(e.free_symbols for e in [*rhs, *bcs, t0, tf])) - allowed
+        exprs = [*e.rhs, *e.bc, *e.control.values(), e.t0, e.tf]
+        unknown = set().union(*(sp.sympify(x).free_symbols for x in exprs)) - allowed
         if unknown:
             raise ValueError(
                 f"parameters needs a number for {sorted(unknown, key=str)} "
                 f"(got values for {sorted(values, key=str)})"
             )
+        t0, tf = e.t0, e.tf
         if not float(tf) > float(t0):
             raise ValueError(f"the final time must exceed the initial time, got t0={t0}, tf={tf}")
-        jac = sp.Matrix(rhs).jacobian(y)
-        bjac_a = sp.Matrix(bcs).jacobian(ya)
-        bjac_b = sp.Matrix(bcs).jacobian(yb)
-        f_rhs = _vectorized(rhs, [t, *y])
-        f_jac = _vectorized(list(jac), [t, *y])
-        f_bc = _vectorized(bcs, [*ya, *yb])
-        f_bja = _vectorized(list(bjac_a), [*ya, *yb])
-        f_bjb = _vectorized(list(bjac_b), [*ya, *yb])
-        law_exprs = [sp.sympify(e).subs(values) for e in law.values()]
-        f_u = _vectorized(law_exprs, [t, *y])
+        f_rhs = _vectorized(list(e.rhs), [t, *y])
+        f_jac = _vectorized(list(e.jacobian), [t, *y])
+        f_bc = _vectorized(list(e.bc), [*ya, *yb])
+        f_bja = _vectorized(list(e.bc_jacobian_a), [*ya, *yb])
+        f_bjb = _vectorized(list(e.bc_jacobian_b), [*ya, *yb])
+        f_u = _vectorized(list(e.control.values()), [t, *y])
         k = 2 * n
 
         def fun(tt: np.ndarray, yy: np.ndarray) -> np.ndarray:

@@ -438,3 +438,41 @@ def test_an_undecidable_condition_is_a_clear_error_not_a_verdict():
     claim = plan_claim(PAPER_C1, CORRECTED_C2)
     with pytest.raises(ValueError, match="cannot decide the condition 'state equation theta'"):
         p.check(x=[claim["x"][0] + g, claim["x"][1]], costate=claim["costate"])
+
+
+def test_rigid_body_with_a_symbolic_inertia_gives_the_tpbvp_as_expressions():
+    """The shape of the rigid-body derivation: J and its inverse as independent symmetric symbol matrices,
+    a free end point with a terminal penalty; the TPBVP comes out as expressions to generate code from."""
+
+    def symmetric(name):
+        return sp.Matrix(3, 3, lambda i, j: sp.Symbol(f"{name}{min(i, j) + 1}{max(i, j) + 1}", real=True))
+
+    sigma_BN = sp.Matrix(sp.symbols("sigma_BN_1:4", real=True))
+    omega_BN_B = sp.Matrix(sp.symbols("omega_BN_B_1:4", real=True))
+    torque = sp.Matrix(sp.symbols("tau_1:4", real=True))
+    J, Jinv = symmetric("J"), symmetric("Jinv")
+    cross = sp.Matrix(
+        [[0, -sigma_BN[2], sigma_BN[1]], [sigma_BN[2], 0, -sigma_BN[0]], [-sigma_BN[1], sigma_BN[0], 0]]
+    )
+    B = (1 - (sigma_BN.T * sigma_BN)[0]) * sp.eye(3) + 2 * cross + 2 * sigma_BN * sigma_BN.T
+    f = sp.Matrix([B * omega_BN_B / 4, Jinv * (torque - omega_BN_B.cross(J * omega_BN_B))])
+    x = sp.Matrix([*sigma_BN, *omega_BN_B])
+    target = sp.Matrix(sp.symbols("sigma_f1:4", real=True)).col_join(sp.zeros(3, 1))
+    p = pontryagin(
+        f,
+        (torque.T * torque)[0] / 2,
+        list(x),
+        list(torque),
+        t,
+        terminal_cost=w / 2 * (x - target).dot(x - target),
+    )
+    e = p.boundary_value_expressions()
+    assert e.rhs.shape == (12, 1) and e.jacobian.shape == (12, 12) and e.bc.shape == (12, 1)
+    lam_omega = sp.Matrix(p.costate[3:])
+    assert all(sp.expand(e.control[u] + (Jinv.T * lam_omega)[i]) == 0 for i, u in enumerate(torque))
+    assert len(p.transversality) == 6 and p.final_conditions == ()
+    # lambda(tf) = w (x(tf) - target): the last six residuals, in yb
+    yb = sp.Matrix(e.yb)
+    assert sp.expand(e.bc[6:, 0] - (yb[6:, 0] - w * (yb[:6, 0] - target))) == sp.zeros(6, 1)
+    with pytest.raises(ValueError, match=r"parameters needs a number for \[J11"):
+        p.boundary_value_problem({w: 1})
