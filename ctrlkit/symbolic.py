@@ -664,6 +664,13 @@ class PontryaginProblem:
         else:
             us = self._claims("u", u, self.control)
         claims = {**xs, **lams, **us}
+        own = set(self.state) | set(self.costate) | set(self.control)
+        for k, v in claims.items():
+            if v.free_symbols & own:
+                raise ValueError(
+                    f"the claim for {k} is {v}, which uses the problem's own symbols "
+                    f"{sorted(v.free_symbols & own, key=str)}: a claim is an expression in {t} and parameters"
+                )
         subs = dict(boundary or {})
         known = set().union(
             *(sp.sympify(e).free_symbols for e in claims.values()),

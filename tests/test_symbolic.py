@@ -371,6 +371,10 @@ def test_malformed_claims_and_parameters_are_value_errors():
         p.check(x=claim["x"][:1], costate=claim["costate"])
     with pytest.raises(ValueError, match="costate has an entry for 'lambda_phi'"):
         p.check(x=claim["x"], costate={"lambda_phi": 0, "lambda_omega": 0})
+    with pytest.raises(
+        ValueError, match="the claim for theta is theta, which uses the problem's own symbols"
+    ):
+        p.check(x=[theta, omega], costate=claim["costate"])
     with pytest.raises(ValueError, match="boundary has an entry for omega_g"):
         p.check(**claim, boundary={sp.Symbol("omega_g"): 0})
     with pytest.raises(ValueError, match=r"parameters needs a number for \[I, T, omega_0"):
