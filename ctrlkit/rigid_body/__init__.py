@@ -1,0 +1,31 @@
+"""The three-axis rigid body of ``RIGID_BODY.md``: kinematics, plan, scenario, controllers, engine."""
+
+from ctrlkit.rigid_body.kinematics import (
+    dcm_to_mrp,
+    dcm_to_quaternion,
+    dcm_to_rotvec,
+    mrp_b_matrix,
+    mrp_error_angle,
+    mrp_shadow,
+    mrp_to_dcm,
+    mrp_to_rotvec,
+    relative_mrp,
+    rotvec_to_dcm,
+    rotvec_to_mrp,
+    skew,
+)
+
+__all__ = [
+    "dcm_to_mrp",
+    "dcm_to_quaternion",
+    "dcm_to_rotvec",
+    "mrp_b_matrix",
+    "mrp_error_angle",
+    "mrp_shadow",
+    "mrp_to_dcm",
+    "mrp_to_rotvec",
+    "relative_mrp",
+    "rotvec_to_dcm",
+    "rotvec_to_mrp",
+    "skew",
+]
