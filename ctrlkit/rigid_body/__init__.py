@@ -14,8 +14,11 @@ from ctrlkit.rigid_body.kinematics import (
     rotvec_to_mrp,
     skew,
 )
+from ctrlkit.rigid_body.plan import EigenaxisPlan, RigidBodyPlan
 
 __all__ = [
+    "EigenaxisPlan",
+    "RigidBodyPlan",
     "dcm_to_mrp",
     "dcm_to_quaternion",
     "dcm_to_rotvec",

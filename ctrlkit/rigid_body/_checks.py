@@ -1,0 +1,65 @@
+"""Argument checks for the rigid body: vectors, MRPs, inertia tensors (messages name the field)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ctrlkit import _validation as v
+
+
+def vector3(name: str, value: Any) -> tuple[float, float, float]:
+    """A 3-sequence of finite reals, as a tuple of floats."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a sequence of 3 finite numbers, got {value!r}") from None
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a sequence of 3 finite numbers, got {value!r}")
+    return tuple(float(x) + 0.0 for x in a)  # type: ignore[return-value]
+
+
+def axis3(name: str, value: Any) -> tuple[float, float, float]:
+    """A non-zero 3-vector (unit-free: only its direction matters), normalized to unit length."""
+    a = np.array(vector3(name, value))
+    n = float(np.linalg.norm(a))
+    if not n > 0 or not np.isfinite(n):
+        raise ValueError(f"{name} must be a non-zero 3-vector (a direction), got {value!r}")
+    return tuple(float(x) for x in a / n)  # type: ignore[return-value]
+
+
+def inertia3(name: str, value: Any) -> tuple[tuple[float, float, float], ...]:
+    """A symmetric positive-definite 3x3 inertia tensor; a 3-sequence is its diagonal."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} must be 3 principal inertias or a symmetric positive-definite 3x3 matrix, got {value!r}"
+        ) from None
+    if a.shape == (3,):
+        a = np.diag(a)
+    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"{name} must be 3 principal inertias or a symmetric positive-definite 3x3 matrix, got {value!r}"
+        )
+    if not np.allclose(a, a.T, rtol=1e-12, atol=1e-12 * np.abs(a).max()):
+        raise ValueError(f"{name} must be symmetric, got {a.tolist()!r}")
+    a = (a + a.T) / 2
+    eig = np.linalg.eigvalsh(a)
+    if not eig[0] > 0:
+        raise ValueError(
+            f"{name} must be positive definite, got eigenvalues {eig.tolist()!r} for {a.tolist()!r}"
+        )
+    return tuple(tuple(float(x) + 0.0 for x in row) for row in a)  # type: ignore[return-value]
+
+
+def times(t0: Any, tf: Any, names: tuple[str, str] = ("t0", "tf")) -> tuple[float, float]:
+    """Start and end times, finite, with ``tf > t0``."""
+    t0 = v.finite(names[0], t0)
+    tf = v.finite(names[1], tf)
+    if not tf > t0:
+        raise ValueError(
+            f"{names[1]} must be greater than {names[0]}, got {names[0]}={t0!r}, {names[1]}={tf!r}"
+        )
+    return t0, tf
