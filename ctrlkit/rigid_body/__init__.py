@@ -15,10 +15,13 @@ from ctrlkit.rigid_body.kinematics import (
     skew,
 )
 from ctrlkit.rigid_body.plan import EigenaxisPlan, RigidBodyPlan
+from ctrlkit.rigid_body.scenario import RigidBodyGains, RigidBodyScenario
 
 __all__ = [
     "EigenaxisPlan",
+    "RigidBodyGains",
     "RigidBodyPlan",
+    "RigidBodyScenario",
     "dcm_to_mrp",
     "dcm_to_quaternion",
     "dcm_to_rotvec",

@@ -1,0 +1,282 @@
+"""A three-axis Monte Carlo setting: the slew, the inertia dispersion, the sensors, integrator and gains.
+
+Every field carries ``metadata={"help": ..., "unit": ...}``, the single place the command line's flags, the
+JSON's scenario block and the documentation's tables read them from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ctrlkit import _validation as v
+from ctrlkit.optimal import RTOC_SOLVERS
+from ctrlkit.rigid_body import _checks
+from ctrlkit.rigid_body.plan import EigenaxisPlan
+from ctrlkit.specs import SecondOrderSpec, design_pv
+
+__all__ = ["PLANS", "UPDATE_MODES", "RigidBodyGains", "RigidBodyScenario"]
+
+#: "continuous": controls at every RK4 stage; "zoh": computed at each step's start and held (as one axis).
+UPDATE_MODES = ("continuous", "zoh")
+#: The nominal plans a scenario can fly ("optimal" comes with the true minimum-energy slew).
+PLANS = ("eigenaxis",)
+#: The paper's settling rule ts = 4.6/(xi*wn) (ctrlkit.specs.PAPER_SETTLING_RULE).
+SETTLING_RULE = 4.6
+MAX_TRIALS = 10**9
+MAX_STEPS = 10**7
+
+_DEFAULT_AXIS = np.ones(3) / math.sqrt(3.0)
+_DEFAULT_ATTITUDEF = tuple(float(x) for x in math.tan(0.25) * _DEFAULT_AXIS)
+
+
+def _f(default: Any, help: str, unit: str = "") -> Any:
+    return field(default=default, metadata={"help": help, "unit": unit})
+
+
+class RigidBodyGains(NamedTuple):
+    """The contract's 3x3 gains: ``K = 4 wn^2 J0``, ``P = 2 xi wn J0``, ``K' = 4 kp_tuned J0``."""
+
+    K: NDArray[np.float64]
+    P: NDArray[np.float64]
+    K_tuned: NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RigidBodyScenario:
+    """A three-axis Monte Carlo setting (``RIGID_BODY.md``); the defaults are the contract's.
+
+    Parameters
+    ----------
+    trials, seed, step, start_time, final_time
+        As in the one-axis :class:`ctrlkit.Scenario`.
+    attitude0, attitudef : sequence of 3 floats
+        Initial and final attitude ``sigma_BN`` (MRPs). Default: a 1 rad slew about the body diagonal.
+    rate0, ratef : sequence of 3 floats
+        End rates; the eigenaxis plan is rest to rest, so both must be zero.
+    inertia : 3 floats or 3x3
+        Nominal inertia ``J0`` (diagonal, or a symmetric positive-definite matrix).
+    inertia_spread, misalignment_std
+        Each trial's ``J = R(delta) (J0 + diag(u_i J0_ii)) R(delta)^T``, ``u_i ~ U(-s, s)``,
+        ``delta ~ N(0, m^2 I)``.
+    attitude_noise_std, rate_noise_std
+        Sensor noise: ``C_B^N = R(n_att) C_BN`` and ``omega^ = omega + n_rate``.
+    damping_ratio, settling_time, kp_tuned
+        Gains (``K = 4 wn^2 J0``, ``P = 2 xi wn J0``, ``K' = 4 kp_tuned J0``).
+    det_threshold, update, rtoc_solver, replan_interval
+        As in the one-axis scenario.
+    transport_feedforward : bool
+        Keep the transport-theorem (``omega x``) terms of the feedforwards.
+    plan : {"eigenaxis"}
+        The nominal plan.
+
+    Examples
+    --------
+    >>> sc = RigidBodyScenario(trials=100)
+    >>> sc.steps, round(sc.nominal_plan.angle, 12)
+    (100, 1.0)
+    >>> RigidBodyScenario.slew(0.5, axis=(0, 0, 2)).attitudef == (0.0, 0.0, math.tan(0.125))
+    True
+    """
+
+    trials: int = _f(1000, "number of simulated vehicles (>= 2)")
+    seed: int = _f(0, "seed of every random draw (>= 0)")
+    step: float = _f(0.01, "RK4 step h; it must divide the horizon into whole steps", "s")
+    start_time: float = _f(0.0, "start of the manoeuvre", "s")
+    final_time: float = _f(1.0, "end of the manoeuvre", "s")
+    attitude0: tuple[float, float, float] = _f((0.0, 0.0, 0.0), "initial attitude sigma_BN (MRP)")
+    attitudef: tuple[float, float, float] = _f(_DEFAULT_ATTITUDEF, "final attitude sigma_BN (MRP)")
+    rate0: tuple[float, float, float] = _f((0.0, 0.0, 0.0), "initial rate omega_BN_B (must be 0)", "rad/s")
+    ratef: tuple[float, float, float] = _f((0.0, 0.0, 0.0), "final rate omega_BN_B (must be 0)", "rad/s")
+    inertia: tuple[tuple[float, float, float], ...] = _f(
+        ((1.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0)),
+        "nominal inertia J0: 3 principal values or 9 numbers (symmetric positive definite)",
+        "kg m^2",
+    )
+    inertia_spread: float = _f(0.1, "principal inertias uniform on J0_ii*(1 -+ spread), in [0, 1)")
+    misalignment_std: float = _f(0.0, "std of the principal-axis misalignment rotation vector", "rad")
+    attitude_noise_std: float = _f(0.01, "std of each attitude-sensor error angle, per step", "rad")
+    rate_noise_std: float = _f(0.01, "std of each rate-sensor component, per step", "rad/s")
+    damping_ratio: float = _f(0.7, "damping ratio xi of the P+V design, in (0, 1)")
+    settling_time: float = _f(0.6, "settling time of the P+V design, ts = 4.6/(xi*wn)", "s")
+    kp_tuned: float = _f(280.0, "KP of the tuned patch per unit inertia (K' = 4*kp_tuned*J0)", "1/s^2")
+    det_threshold: float = _f(1e-3, "RTOC switches to the open-loop plan when |det T| falls below it")
+    update: str = _f("continuous", "controls at every RK4 stage (continuous) or held per step (zoh)")
+    rtoc_solver: str = _f("pinv", "how RTOC solves [T] p = b: pinv, solve, lstsq or analytic")
+    replan_interval: float | None = _f(
+        None, "RTOC re-plan interval, a multiple of step (None: every step)", "s"
+    )
+    transport_feedforward: bool = _f(True, "keep the transport-theorem (omega x) feedforward terms")
+    plan: str = _f("eigenaxis", "the nominal plan: eigenaxis")
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "trials", v.integer("trials", self.trials, 2))
+        if self.trials > MAX_TRIALS:
+            raise ValueError(f"trials must be at most {MAX_TRIALS:.0e}, got {self.trials!r}")
+        set_(self, "seed", v.integer("seed", self.seed, 0))
+        start, final = _checks.times(self.start_time, self.final_time, ("start_time", "final_time"))
+        set_(self, "start_time", start)
+        set_(self, "final_time", final)
+        set_(self, "step", v.positive("step", self.step))
+        horizon = final - start
+        if not math.isfinite(horizon / self.step) or horizon / self.step > MAX_STEPS + 0.5:
+            raise ValueError(
+                f"step={self.step!r} gives {horizon / self.step:.3g} steps over the horizon {horizon!r}; "
+                f"at most {MAX_STEPS:.0e} are allowed: use a larger step"
+            )
+        n = round(horizon / self.step)
+        if n < 1 or abs(n * self.step - horizon) > 1e-9 * horizon:
+            best = horizon / max(n, 1)
+            raise ValueError(
+                f"step={self.step!r} does not divide the horizon {horizon!r} into whole steps; the nearest "
+                f"valid step is {best!r} ({max(n, 1)} steps)"
+            )
+        for name in ("attitude0", "attitudef"):
+            set_(self, name, _checks.vector3(name, getattr(self, name)))
+        for name in ("rate0", "ratef"):
+            rate = _checks.vector3(name, getattr(self, name))
+            if any(rate):
+                raise ValueError(
+                    f"{name} must be (0, 0, 0): the eigenaxis plan is rest to rest, "
+                    f"got {getattr(self, name)!r}"
+                )
+            set_(self, name, rate)
+        inertia = self.inertia
+        if np.shape(inertia) == (9,):
+            inertia = np.reshape(inertia, (3, 3))
+        set_(self, "inertia", _checks.inertia3("inertia", inertia))
+        spread = v.finite("inertia_spread", self.inertia_spread)
+        if not 0 <= spread < 1:
+            raise ValueError(f"inertia_spread must lie in [0, 1), got {self.inertia_spread!r}")
+        set_(self, "inertia_spread", spread)
+        for name in ("misalignment_std", "attitude_noise_std", "rate_noise_std"):
+            set_(self, name, v.nonnegative(name, getattr(self, name)))
+        # the spec validates damping_ratio and settling_time with the one-axis messages
+        SecondOrderSpec(damping_ratio=self.damping_ratio, settling_time=self.settling_time)
+        set_(self, "damping_ratio", float(self.damping_ratio))
+        set_(self, "settling_time", float(self.settling_time))
+        set_(self, "kp_tuned", v.nonnegative("kp_tuned", self.kp_tuned))
+        set_(self, "det_threshold", v.nonnegative("det_threshold", self.det_threshold))
+        v.choice("update", self.update, UPDATE_MODES)
+        v.choice("rtoc_solver", self.rtoc_solver, RTOC_SOLVERS)
+        v.choice("plan", self.plan, PLANS)
+        if not isinstance(self.transport_feedforward, (bool, np.bool_)):
+            raise ValueError(
+                f"transport_feedforward must be True or False, got {self.transport_feedforward!r}"
+            )
+        set_(self, "transport_feedforward", bool(self.transport_feedforward))
+        if self.replan_interval is not None:
+            interval = v.positive("replan_interval", self.replan_interval)
+            if interval > horizon * (1 + 1e-12):
+                raise ValueError(
+                    f"replan_interval must be at most the horizon {horizon!r}, got {self.replan_interval!r}"
+                )
+            ratio = interval / self.step
+            if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+                raise ValueError(
+                    f"replan_interval={self.replan_interval!r} must be a whole multiple of "
+                    f"step={self.step!r}; the nearest is {max(1, round(ratio)) * self.step!r}"
+                )
+            set_(self, "replan_interval", interval)
+
+    @classmethod
+    def slew(cls, angle: float, axis: Any = (1.0, 1.0, 1.0), **fields: Any) -> RigidBodyScenario:
+        """The rest-to-rest slew from ``sigma = 0`` by ``angle`` (rad, in ``[0, pi]``) about ``axis``.
+
+        ``axis`` is unit-free (only its direction counts). Other fields are passed through; ``attitude0``
+        and ``attitudef`` may not be given.
+
+        Examples
+        --------
+        >>> sc = RigidBodyScenario.slew(2.0, axis=(1, 0, 0), trials=10)
+        >>> round(sc.nominal_plan.angle, 12), sc.nominal_plan.axis.tolist()
+        (2.0, [1.0, 0.0, 0.0])
+        """
+        for name in ("attitude0", "attitudef"):
+            if name in fields:
+                raise TypeError(f"RigidBodyScenario.slew() sets {name} itself; do not pass it")
+        angle = v.finite("angle", angle)
+        if not 0 <= angle <= math.pi:
+            raise ValueError(
+                f"angle must lie in [0, pi] (the eigenaxis plan takes the short way round), got {angle!r}; "
+                "for a rotation by a > pi about e, give 2*pi - a about -e"
+            )
+        e = np.array(_checks.axis3("axis", axis))
+        sigma = math.tan(angle / 4.0) * e
+        return cls(attitude0=(0.0, 0.0, 0.0), attitudef=tuple(float(x) for x in sigma), **fields)
+
+    @property
+    def horizon(self) -> float:
+        """``final_time - start_time``."""
+        return self.final_time - self.start_time
+
+    @property
+    def steps(self) -> int:
+        """Number of RK4 steps, ``round(horizon / step)``."""
+        return round(self.horizon / self.step)
+
+    @property
+    def replan_every(self) -> int:
+        """Steps between RTOC re-plans: ``replan_interval / step``, 1 when it is None."""
+        return 1 if self.replan_interval is None else round(self.replan_interval / self.step)
+
+    @property
+    def J0(self) -> NDArray[np.float64]:
+        """The nominal inertia as a 3x3 array."""
+        return np.array(self.inertia)
+
+    @property
+    def gains(self) -> RigidBodyGains:
+        """``K = 4 wn^2 J0``, ``P = 2 xi wn J0`` (one-axis design per unit inertia), ``K' = 4 kp_tuned J0``.
+
+        Examples
+        --------
+        >>> g = RigidBodyScenario(inertia=(1, 1, 1)).gains
+        >>> round(float(g.K[0, 0]) / 4, 2), round(float(g.P[0, 0]), 2), float(g.K_tuned[0, 0])
+        (119.95, 15.33, 1120.0)
+        """
+        design = design_pv(
+            SecondOrderSpec(
+                damping_ratio=self.damping_ratio,
+                settling_time=self.settling_time,
+                settling_rule=SETTLING_RULE,
+                inertia=1.0,
+            )
+        )
+        J0 = self.J0
+        return RigidBodyGains(K=4.0 * design.kp * J0, P=design.kv * J0, K_tuned=4.0 * self.kp_tuned * J0)
+
+    @property
+    def nominal_plan(self) -> EigenaxisPlan:
+        """The nominal plan object that the field :attr:`plan` names (only "eigenaxis" for now).
+
+        (``plan`` is the field, as in ``RigidBodyScenario(plan="optimal")``; the object is this property.)
+        """
+        return EigenaxisPlan(
+            sigma0=self.attitude0,
+            sigmaf=self.attitudef,
+            t0=self.start_time,
+            tf=self.final_time,
+            inertia=self.inertia,
+            transport_feedforward=self.transport_feedforward,
+        )
+
+    def replace(self, **changes: Any) -> RigidBodyScenario:
+        """A copy with some fields changed (validated like a new one)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field, JSON-safe (tuples as lists)."""
+        d: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, tuple):
+                value = [list(x) if isinstance(x, tuple) else x for x in value]
+            d[f.name] = value
+        return d

@@ -1,0 +1,93 @@
+"""RigidBodyScenario: defaults from RIGID_BODY.md, validation naming the field, JSON-safe dicts."""
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ctrlkit.rigid_body.scenario import RigidBodyScenario
+from ctrlkit.specs import SecondOrderSpec, design_pv
+
+
+def test_defaults_are_the_contracts():
+    sc = RigidBodyScenario()
+    np.testing.assert_array_equal(sc.J0, np.diag([1.0, 1.5, 2.0]))
+    np.testing.assert_allclose(sc.attitudef, math.tan(0.25) * np.ones(3) / math.sqrt(3), rtol=1e-15)
+    assert (sc.step, sc.steps, sc.inertia_spread, sc.misalignment_std) == (0.01, 100, 0.1, 0.0)
+    assert (sc.attitude_noise_std, sc.rate_noise_std, sc.kp_tuned) == (0.01, 0.01, 280.0)
+    assert sc.transport_feedforward is True and sc.plan == "eigenaxis"
+    np.testing.assert_allclose(sc.nominal_plan.angle, 1.0, rtol=1e-14)
+
+
+def test_gains_from_the_one_axis_spec():
+    sc = RigidBodyScenario(inertia=[[2.0, 0.1, 0.0], [0.1, 1.0, 0.0], [0.0, 0.0, 3.0]])
+    d = design_pv(
+        SecondOrderSpec(damping_ratio=0.7, settling_time=0.6)
+    )  # kp = 119.95, kv = 15.33 (DESIGN.md)
+    g = sc.gains
+    np.testing.assert_allclose(g.K, 4 * d.kp * sc.J0, rtol=1e-15)
+    np.testing.assert_allclose(g.P, d.kv * sc.J0, rtol=1e-15)
+    np.testing.assert_allclose(g.K_tuned, 4 * 280 * sc.J0, rtol=1e-15)
+
+
+def test_every_field_has_help_and_unit():
+    for f in dataclasses.fields(RigidBodyScenario):
+        assert f.metadata["help"], f.name
+        assert "unit" in f.metadata, f.name
+
+
+def test_slew_and_inertia_forms():
+    sc = RigidBodyScenario.slew(0.7, axis=(0, 3, 4), trials=5)
+    np.testing.assert_allclose(sc.attitudef, math.tan(0.7 / 4) * np.array([0, 0.6, 0.8]), rtol=1e-15)
+    np.testing.assert_allclose(sc.nominal_plan.axis, [0, 0.6, 0.8], atol=1e-14)
+    assert RigidBodyScenario(inertia=(1, 2, 3)).inertia == ((1, 0, 0), (0, 2, 0), (0, 0, 3))
+    assert RigidBodyScenario(inertia=[1, 0, 0, 0, 2, 0, 0, 0, 3]).inertia == ((1, 0, 0), (0, 2, 0), (0, 0, 3))
+
+
+def test_to_dict_is_json_safe_and_round_trips():
+    sc = RigidBodyScenario(inertia=(1, 2, 3), replan_interval=0.02)
+    d = json.loads(json.dumps(sc.to_dict()))
+    assert RigidBodyScenario(**d) == sc
+    assert sc.replace(trials=7).trials == 7
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"inertia": (1.0, 0.0, 2.0)}, "inertia must be positive definite"),
+        ({"inertia": [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]}, "inertia must be symmetric"),
+        ({"inertia": (1.0, 2.0)}, "inertia must be 3 principal"),
+        ({"rate0": (0.1, 0, 0)}, "rate0 must be"),
+        ({"ratef": (0, 0, 1)}, "ratef must be"),
+        ({"attitudef": (0, 0, float("nan"))}, "attitudef must be a sequence of 3 finite"),
+        ({"trials": 1}, "trials"),
+        ({"step": 0.03}, "does not divide"),
+        ({"final_time": 0.0}, "final_time must be greater"),
+        ({"inertia_spread": 1.0}, "inertia_spread"),
+        ({"misalignment_std": -1}, "misalignment_std"),
+        ({"attitude_noise_std": -1}, "attitude_noise_std"),
+        ({"damping_ratio": 1.2}, "damping_ratio"),
+        ({"settling_time": 0}, "settling_time"),
+        ({"update": "fast"}, "update"),
+        ({"rtoc_solver": "qr"}, "rtoc_solver"),
+        ({"plan": "optimal"}, "plan must be one of 'eigenaxis'"),
+        ({"replan_interval": 0.015}, "replan_interval"),
+        ({"transport_feedforward": "yes"}, "transport_feedforward"),
+    ],
+)
+def test_validation_names_the_field(fields, match):
+    with pytest.raises(ValueError, match=match):
+        RigidBodyScenario(**fields)
+
+
+def test_slew_validation():
+    with pytest.raises(ValueError, match="axis must be a non-zero"):
+        RigidBodyScenario.slew(1.0, axis=(0, 0, 0))
+    with pytest.raises(ValueError, match=r"angle must lie in \[0, pi\]"):
+        RigidBodyScenario.slew(4.0)
+    with pytest.raises(TypeError, match="attitudef"):
+        RigidBodyScenario.slew(1.0, attitudef=(0, 0, 0))
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        RigidBodyScenario(trails=3)
