@@ -1,0 +1,472 @@
+r"""The rigid body's fixed-step RK4 batch engine, its random draws, its step check and its plant object.
+
+Semantics (``RIGID_BODY.md``):
+
+- plant ``J omega' = tau - omega x (J omega)``, ``sigma' = B(sigma) omega / 4``, plus the cost state
+  ``1/2 integral |tau|^2``, all integrated by classic RK4 with step ``h``, ``t_k = t0 + k h``;
+- after each full step, ``sigma`` is replaced by its shadow where ``|sigma| > 1``;
+- each trial's ``J = R(delta) (J0 + diag(u_i J0_ii)) R(delta)^T``; the controllers know only ``J0``;
+- sensors drawn once per step and held over its four stages: ``C_B^N = R(n_att) C_BN`` (composed at each
+  stage with the stage's attitude), ``omega_hat = omega + n_rate``;
+- ``update="continuous"``: the control at every stage; ``"zoh"``: at ``t_k``, held over the step;
+- RTOC's re-plan (``controller.sample``) at every ``replan_every``-th step start.
+
+Random numbers (``PLANT_INTERFACE.md``): block ``b`` of :data:`RNG_BLOCK` trials draws from
+``SFC64(SeedSequence(seed, spawn_key=(b,)))``: ``u`` (size, 3) uniform on ``(-s, s)``; ``delta`` (size, 3)
+normal, only when ``misalignment_std > 0``; then the sensor noise as one (steps, 6, size) standard-normal
+array (attitude 3, rate 3), only when a noise standard deviation is non-zero. Every per-trial computation is
+elementwise, so a trial's numbers depend only on the scenario and its block.
+
+Arrays in the step loop are component-major, ``(3, m)``, with products written out by components.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ctrlkit.rigid_body import _fast as f
+from ctrlkit.rigid_body._interface import Plant, Run, StepSizeWarning
+from ctrlkit.rigid_body.controllers import METHODS, RigidBodyController, make_controller
+from ctrlkit.rigid_body.kinematics import rotvec_to_dcm
+from ctrlkit.rigid_body.scenario import RigidBodyScenario
+
+__all__ = [
+    "METRICS",
+    "PLANT",
+    "RNG_BLOCK",
+    "RigidBodyDraws",
+    "RigidBodyPlant",
+    "check_step",
+    "divergence",
+    "draw_blocks",
+    "integrate",
+]
+
+Array = NDArray[np.float64]
+
+#: Trials per random-number block (as for every plant).
+RNG_BLOCK = 1024
+#: The per-trial figures of merit; the first three are the Table-3 rows.
+METRICS = (
+    "final_attitude_error",
+    "final_rate_error",
+    "cost",
+    "final_error_x",
+    "final_error_y",
+    "final_error_z",
+    "final_rate_x",
+    "final_rate_y",
+    "final_rate_z",
+)
+#: A trial whose final rate exceeds this many times the manoeuvre's own rate scale is diverged.
+DIVERGENCE_FACTOR = 100.0
+#: Relative accuracy the tables print (4 significant digits): a coarser step is warned about.
+ACCURACY = 5e-5
+
+
+def block_sizes(trials: int) -> list[int]:
+    """The sizes of the random-number blocks that ``trials`` trials fall into."""
+    full, rest = divmod(trials, RNG_BLOCK)
+    return [RNG_BLOCK] * full + ([rest] if rest else [])
+
+
+def _generator(seed: int, block: int) -> np.random.Generator:
+    return np.random.Generator(np.random.SFC64(np.random.SeedSequence(seed, spawn_key=(block,))))
+
+
+@dataclass(frozen=True)
+class RigidBodyDraws:
+    """The random inputs of a group of trials.
+
+    ``u`` (m, 3) and ``delta`` (m, 3) or None: the dispersions as drawn; ``inertia`` (m, 3, 3): the true
+    inertias they give; ``noise`` (steps, 6, m) or None: the scaled sensor noise (attitude rows 0-2, rate
+    rows 3-5).
+    """
+
+    u: Array
+    delta: Array | None
+    inertia: Array
+    noise: Array | None
+
+    @property
+    def trials(self) -> int:
+        return self.u.shape[0]
+
+
+def _true_inertia(scenario: RigidBodyScenario, u: Array, delta: Array | None) -> Array:
+    J0 = scenario.J0
+    J = np.broadcast_to(J0, (u.shape[0], 3, 3)).copy()
+    idx = np.arange(3)
+    J[:, idx, idx] += u * np.diag(J0)
+    if delta is not None:
+        R = rotvec_to_dcm(delta)
+        J = R @ J @ np.swapaxes(R, -1, -2)
+        J = 0.5 * (J + np.swapaxes(J, -1, -2))  # exactly symmetric
+    return J
+
+
+def draw_blocks(
+    scenario: RigidBodyScenario, blocks: Sequence[int], reuse: RigidBodyDraws | None = None
+) -> RigidBodyDraws:
+    """The draws of consecutive blocks side by side along the trial axis (see the module docstring).
+
+    ``reuse``: an earlier result of the same shape whose noise array is overwritten instead of allocated anew.
+
+    Examples
+    --------
+    >>> d = draw_blocks(RigidBodyScenario(trials=1500), [0, 1])
+    >>> d.u.shape, d.delta, d.inertia.shape, d.noise.shape
+    ((1500, 3), None, (1500, 3, 3), (100, 6, 1500))
+    """
+    sizes = block_sizes(scenario.trials)
+    m = sum(sizes[b] for b in blocks)
+    s, mis = scenario.inertia_spread, scenario.misalignment_std
+    noisy = scenario.attitude_noise_std > 0 or scenario.rate_noise_std > 0
+    noise_shape = (scenario.steps, 6, m) if noisy else None
+    if reuse is not None and getattr(reuse.noise, "shape", None) == noise_shape and noisy:
+        noise = reuse.noise
+    else:
+        noise = np.empty(noise_shape) if noisy else None
+    u = np.empty((m, 3))
+    delta = np.empty((m, 3)) if mis > 0 else None
+    scale = np.array([scenario.attitude_noise_std] * 3 + [scenario.rate_noise_std] * 3)[:, None]
+    scratch = None
+    start = 0
+    for b in blocks:
+        size = sizes[b]
+        where = slice(start, start + size)
+        rng = _generator(scenario.seed, b)
+        u[where] = -s + (2.0 * s) * rng.random((size, 3))
+        if delta is not None:
+            delta[where] = mis * rng.standard_normal((size, 3))
+        if noise is not None:
+            if scratch is None or scratch.shape[2] != size:
+                scratch = np.empty((scenario.steps, 6, size))
+            rng.standard_normal(out=scratch)
+            np.multiply(scratch, scale, out=noise[:, :, where])
+        start += size
+    return RigidBodyDraws(u=u, delta=delta, inertia=_true_inertia(scenario, u, delta), noise=noise)
+
+
+def divergence(scenario: RigidBodyScenario) -> float:
+    """The rate (rad/s) beyond which a trial's final state is not physical for the manoeuvre.
+
+    ``DIVERGENCE_FACTOR * max(Phi, pi) / T``: no method needs a rate of more than a few times the plan's peak
+    ``1.5 Phi / T``, and an attitude error is at most pi whatever the manoeuvre.
+
+    Examples
+    --------
+    >>> round(divergence(RigidBodyScenario()), 3)
+    314.159
+    """
+    return DIVERGENCE_FACTOR * max(scenario.nominal_plan.angle, math.pi) / scenario.horizon
+
+
+def integrate(
+    controller: RigidBodyController,
+    scenario: RigidBodyScenario,
+    draws: RigidBodyDraws,
+    trajectories: bool = False,
+) -> Run:
+    """Integrate ``controller`` on the rigid body for every trial of ``draws`` (see the module docstring).
+
+    Returns
+    -------
+    Run
+        ``samples`` (m, 9) in the order of :data:`METRICS`, ``diverged`` (m,), and with ``trajectories``
+        ``{"sigma_BN": (m, n+1, 3), "omega_BN_B": (m, n+1, 3), "torque": (m, n, 3)}`` (torque at each step's
+        start).
+    """
+    n, h = scenario.steps, scenario.step
+    half, sixth = 0.5 * h, h / 6.0
+    t0 = scenario.start_time
+    m = draws.trials
+    continuous = scenario.update == "continuous"
+    J = draws.inertia
+    diagonal = draws.delta is None and not np.any(scenario.J0 - np.diag(np.diag(scenario.J0)))
+    if diagonal:
+        J_d = np.ascontiguousarray(np.diagonal(J, axis1=1, axis2=2).T)  # (3, m)
+        Jinv_d = 1.0 / J_d
+
+        def accel(omega, tau):
+            return Jinv_d * (tau - f.cross(omega, J_d * omega))
+    else:
+        J_c = np.ascontiguousarray(np.transpose(J, (1, 2, 0)))  # (3, 3, m)
+        Jinv_c = np.ascontiguousarray(np.transpose(np.linalg.inv(J), (1, 2, 0)))
+
+        def accel(omega, tau):
+            return f.batch_matvec(Jinv_c, tau - f.cross(omega, f.batch_matvec(J_c, omega)))
+
+    def sigma_dot(sigma, omega):
+        s2 = sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]
+        sw = sigma[0] * omega[0] + sigma[1] * omega[1] + sigma[2] * omega[2]
+        return 0.25 * (1.0 - s2) * omega + 0.5 * f.cross(sigma, omega) + (0.5 * sw) * sigma
+
+    def power(tau):
+        return 0.5 * (tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2])
+
+    sigma = np.empty((3, m))
+    sigma[:] = np.reshape(scenario.attitude0, (3, 1))
+    omega = np.zeros((3, m))
+    cost = np.zeros(m)
+    if trajectories:
+        sig_rec, om_rec, tau_rec = np.empty((n + 1, 3, m)), np.empty((n + 1, 3, m)), np.empty((n, 3, m))
+        sig_rec[0], om_rec[0] = sigma, omega
+    torque, sample, noise = controller.torque, controller.sample, draws.noise
+    every = scenario.replan_every
+    held = None
+    with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
+        for k in range(n):
+            t = t0 + k * h
+            if noise is None:
+                n_rate = 0.0
+
+                def sensed(sig):
+                    return sig
+            else:
+                n_rate = noise[k, 3:]
+                n0, nq = f.rotvec_to_quat(noise[k, :3])
+
+                def sensed(sig, n0=n0, nq=nq):
+                    b0, b = f.mrp_to_quat(sig)
+                    return f.quat_to_mrp(*f.quat_compose(n0, nq, b0, b))
+
+            sig_hat = sensed(sigma)
+            om_hat = omega + n_rate
+            if k % every == 0:
+                held = sample(t, sig_hat, om_hat)
+            tau1 = torque(t, sig_hat, om_hat, held)
+            ds1, dw1 = sigma_dot(sigma, omega), accel(omega, tau1)
+            s2, w2 = sigma + half * ds1, omega + half * dw1
+            tau2 = torque(t + half, sensed(s2), w2 + n_rate, held) if continuous else tau1
+            ds2, dw2 = sigma_dot(s2, w2), accel(w2, tau2)
+            s3, w3 = sigma + half * ds2, omega + half * dw2
+            tau3 = torque(t + half, sensed(s3), w3 + n_rate, held) if continuous else tau1
+            ds3, dw3 = sigma_dot(s3, w3), accel(w3, tau3)
+            s4, w4 = sigma + h * ds3, omega + h * dw3
+            tau4 = torque(t + h, sensed(s4), w4 + n_rate, held) if continuous else tau1
+            ds4, dw4 = sigma_dot(s4, w4), accel(w4, tau4)
+            sigma = sigma + sixth * (ds1 + ds4 + 2.0 * (ds2 + ds3))
+            omega = omega + sixth * (dw1 + dw4 + 2.0 * (dw2 + dw3))
+            if continuous:
+                cost = cost + sixth * (power(tau1) + power(tau4) + 2.0 * (power(tau2) + power(tau3)))
+            else:
+                cost = cost + h * power(tau1)
+            norm2 = sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]
+            if np.any(norm2 > 1.0):
+                sigma = np.where(norm2 > 1.0, -sigma / norm2, sigma)
+            if trajectories:
+                tau_rec[k] = tau1
+                sig_rec[k + 1], om_rec[k + 1] = sigma, omega
+        # the figures of merit, from the true state at tf
+        qf0, qf = f.mrp_to_quat(np.reshape(scenario.attitudef, (3, 1)))
+        b0, b = f.mrp_to_quat(sigma)
+        e0, e = f.quat_relative(b0, b, qf0, qf)
+        sigma_BF = f.quat_to_mrp(e0, e)
+        error = f.quat_to_rotvec(e0, e)
+        samples = np.empty((m, len(METRICS)))
+        samples[:, 0] = 4.0 * np.arctan(np.sqrt(sigma_BF[0] ** 2 + sigma_BF[1] ** 2 + sigma_BF[2] ** 2))
+        samples[:, 1] = np.sqrt(omega[0] ** 2 + omega[1] ** 2 + omega[2] ** 2)
+        samples[:, 2] = cost
+        samples[:, 3:6] = error.T
+        samples[:, 6:9] = omega.T
+        finite = np.all(np.isfinite(sigma), axis=0) & np.all(np.isfinite(omega), axis=0) & np.isfinite(cost)
+        diverged = ~finite | ~(samples[:, 1] <= divergence(scenario))
+    run = Run(samples=samples, diverged=diverged)
+    if trajectories:
+        run.trajectories = {
+            "sigma_BN": np.transpose(sig_rec, (2, 0, 1)),
+            "omega_BN_B": np.transpose(om_rec, (2, 0, 1)),
+            "torque": np.transpose(np.broadcast_to(tau_rec, (n, 3, m)), (2, 0, 1)),
+        }
+    return run
+
+
+# ---------------------------------------------------------------------------------------------- step check
+
+_LINEAR_FEEDBACK = {"pv": "K", "di_patch": "K", "cli_patch": "K", "di_patch_tuned": "K_tuned"}
+
+
+def _corner_inertias(scenario: RigidBodyScenario) -> list[Array]:
+    J0, s = scenario.J0, scenario.inertia_spread
+    d = np.diag(J0)
+    corners = []
+    for signs in np.ndindex(2, 2, 2):
+        u = s * (2.0 * np.array(signs) - 1.0)
+        corners.append(J0 + np.diag(u * d))
+    return corners
+
+
+def _step_matrix(J: Array, K: Array, P: Array, h: float, continuous: bool) -> Array:
+    """One RK4 step of the loop ``sigma' = omega/4``, ``J omega' = -K sigma - P omega`` (linearized)."""
+    Jinv = np.linalg.inv(J)
+    Z, eye = np.zeros((3, 3)), np.eye(3)
+    if continuous:
+        A = np.block([[Z, eye / 4.0], [-Jinv @ K, -Jinv @ P]])
+        hA = h * A
+        M = np.eye(6)
+        term = np.eye(6)
+        for j in range(1, 5):
+            term = term @ hA / j
+            M = M + term
+        return M
+    # control held over the step: RK4 on sigma' = omega/4, omega' = J^-1 u is exact (A0 nilpotent)
+    A0 = np.block([[Z, eye / 4.0], [Z, Z]])
+    B = np.vstack([Z, Jinv])
+    G = np.hstack([K, P])
+    return np.eye(6) + h * A0 - (h * B + (h * h / 2.0) * (A0 @ B)) @ G
+
+
+def _loop_matrix(J: Array, K: Array, P: Array) -> Array:
+    Jinv = np.linalg.inv(J)
+    Z, eye = np.zeros((3, 3)), np.eye(3)
+    return np.block([[Z, eye / 4.0], [-Jinv @ K, -Jinv @ P]])
+
+
+def _radius(J, K, P, h, continuous) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(_step_matrix(J, K, P, h, continuous)))))
+
+
+def _rk4_error(J, K, P, h, horizon) -> float:
+    """The relative error of the RK4 response of the slowest-decaying worst mode over the horizon.
+
+    Per eigenvalue ``z = h lambda`` the step amplification is off by ``d = |R(z) e^-z - 1|``; after ``j``
+    steps the mode's error, relative to its initial amplitude, is about ``j d |e^z|^j``, largest at
+    ``j = 1/(-Re z)`` (or at the last step).
+    """
+    worst = 0.0
+    n = horizon / h
+    for lam in np.linalg.eigvals(_loop_matrix(J, K, P)):
+        z = h * lam
+        R = 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+        d = abs(R * np.exp(-z) - 1)
+        decay = -z.real
+        j = n if decay <= 0 else min(n, 1.0 / decay)
+        worst = max(worst, j * d * math.exp(-decay * j))
+    return worst
+
+
+def _largest(ok, h: float) -> float:
+    """The largest step (by bisection on a log scale, below ``h``) for which ``ok(step)`` holds."""
+    lo, hi = h, h
+    while not ok(lo) and lo > 1e-12:
+        lo /= 2.0
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
+    """Refuse a step outside RK4's stability region, warn when it is too coarse (issue 11).
+
+    Each feedback method's loop is linearized about the target at rest (``sigma' ~ omega/4``) at the eight
+    extreme inertias of the dispersion (the corners of the u-cube, without misalignment) and one RK4 step of
+    it (``update="continuous"``), or one held-control step (``"zoh"``), must have spectral radius <= 1:
+    otherwise ``ValueError`` naming the step, the method and the largest stable step. When stable but the
+    estimated relative RK4 error exceeds :data:`ACCURACY` (4 significant digits), a :class:`StepSizeWarning`.
+
+    ``open_loop`` has no feedback. ``rtoc``'s re-planned torque is held over each sample and is a polynomial
+    in time, which RK4 integrates exactly on the linearized plant, so neither the step nor the re-plan
+    interval limits its stability there.
+
+    Examples
+    --------
+    >>> check_step(RigidBodyScenario(), ["pv", "di_patch_tuned"])  # the defaults are fine
+    >>> check_step(RigidBodyScenario(step=0.25), ["pv"])
+    Traceback (most recent call last):
+    ...
+    ValueError: step=0.25 is outside RK4's stability region for pv ...
+    """
+    h, continuous = scenario.step, scenario.update == "continuous"
+    gains = scenario.gains
+    for c in controllers:
+        name = c if isinstance(c, str) else getattr(c, "name", None)
+        if isinstance(c, RigidBodyController) and not isinstance(c, tuple(_classes_linear())):
+            continue
+        if name not in _LINEAR_FEEDBACK:
+            continue
+        if isinstance(c, RigidBodyController):
+            K, P = c.K, c.P
+        else:
+            K, P = getattr(gains, _LINEAR_FEEDBACK[name]), gains.P
+        corners = _corner_inertias(scenario)
+
+        def stable(step, K=K, P=P, corners=corners):
+            return all(_radius(J, K, P, step, continuous) <= 1.0 + 1e-12 for J in corners)
+
+        if not stable(h):
+            raise ValueError(
+                f"step={h!r} is outside RK4's stability region for {name} (update={scenario.update!r}) at "
+                f"the "
+                f"extreme inertias of inertia_spread={scenario.inertia_spread!r}: the largest stable step is "
+                f"about {_largest(stable, h):.4g} s; use step <= that (a divisor of the horizon)"
+            )
+        if continuous:
+
+            def accurate(step, K=K, P=P, corners=corners):
+                return all(_rk4_error(J, K, P, step, scenario.horizon) <= ACCURACY for J in corners)
+
+            if not accurate(h):
+                warnings.warn(
+                    f"step={h!r} is stable but coarse for {name}: its fastest loop mode has an estimated "
+                    f"relative RK4 error above {ACCURACY:g}; a step of about {_largest(accurate, h):.3g} s "
+                    "or "
+                    "less gives 4 significant digits",
+                    StepSizeWarning,
+                    stacklevel=2,
+                )
+
+
+def _classes_linear():
+    from ctrlkit.rigid_body.controllers import PV, CLIPatch, DIPatch, DIPatchTuned
+
+    return (PV, DIPatch, DIPatchTuned, CLIPatch)
+
+
+# ---------------------------------------------------------------------------------------------- the plant
+
+
+class RigidBodyPlant(Plant):
+    """The three-axis rigid body for the plant-agnostic Monte Carlo (``PLANT_INTERFACE.md``)."""
+
+    name: ClassVar[str] = "rigid-body"
+    scenario_type: ClassVar[type] = RigidBodyScenario
+    metrics: ClassVar[tuple[str, ...]] = METRICS
+    methods: ClassVar[tuple[str, ...]] = METHODS
+    all_methods: ClassVar[tuple[str, ...]] = METHODS
+
+    def make_controller(self, method, scenario):
+        return make_controller(method, scenario)
+
+    def draw_blocks(self, scenario, blocks, reuse=None):
+        return draw_blocks(scenario, blocks, reuse)
+
+    def integrate(self, controller, scenario, draws, trajectories=False):
+        return integrate(controller, scenario, draws, trajectories)
+
+    def check_step(self, scenario, controllers):
+        check_step(scenario, controllers)
+
+    def divergence(self, scenario):
+        return divergence(scenario)
+
+    def trial_parameters(self, draws):
+        params = {"inertia": draws.inertia, "inertia_u": draws.u}
+        if draws.delta is not None:
+            params["misalignment"] = draws.delta
+        return params
+
+
+#: The rigid body's plant object.
+PLANT = RigidBodyPlant()
