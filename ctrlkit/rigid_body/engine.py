@@ -213,7 +213,10 @@ def integrate(
         return 0.5 * (tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2])
 
     sigma = np.empty((3, m))
-    sigma[:] = np.reshape(scenario.attitude0, (3, 1))
+    sigma0 = np.array(scenario.attitude0)
+    if sigma0 @ sigma0 > 1.0:  # the same attitude on the short set, as after every step
+        sigma0 = -sigma0 / (sigma0 @ sigma0)
+    sigma[:] = sigma0[:, None]
     omega = np.zeros((3, m))
     cost = np.zeros(m)
     if trajectories:
