@@ -20,17 +20,45 @@ def cross(a, b):
     """``a x b`` for (3, ...) arrays (either may be a (3, 1) constant)."""
     a0, a1, a2 = a
     b0, b1, b2 = b
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    x = a1 * b2
+    out = np.empty((3, *x.shape))
+    np.subtract(x, a2 * b1, out=out[0])
+    np.subtract(a2 * b0, a0 * b2, out=out[1])
+    np.subtract(a0 * b1, a1 * b0, out=out[2])
+    return out
+
+
+class Matrix:
+    """A constant 3x3 matrix prepared for ``M @ x`` on (3, m) arrays (its columns as (3, 1) arrays)."""
+
+    __slots__ = ("columns", "value")
+
+    def __init__(self, M) -> None:
+        self.value = np.asarray(M, dtype=float)
+        self.columns = tuple(np.ascontiguousarray(self.value[:, j, None]) for j in range(3))
+
+    def __matmul__(self, x):
+        c0, c1, c2 = self.columns
+        out = c0 * x[0]
+        out += c1 * x[1]
+        out += c2 * x[2]
+        return out
 
 
 def matvec(M: Array, x) -> Array:
     """``M @ x`` for a constant 3x3 ``M`` and (3, m) ``x``."""
-    return M[:, 0, None] * x[0] + M[:, 1, None] * x[1] + M[:, 2, None] * x[2]
+    out = M[:, 0, None] * x[0]
+    out += M[:, 1, None] * x[1]
+    out += M[:, 2, None] * x[2]
+    return out
 
 
 def batch_matvec(M: Array, x) -> Array:
     """``M_j @ x_j`` per trial for (3, 3, m) ``M`` and (3, m) ``x``."""
-    return M[:, 0] * x[0] + M[:, 1] * x[1] + M[:, 2] * x[2]
+    out = M[:, 0] * x[0]
+    out += M[:, 1] * x[1]
+    out += M[:, 2] * x[2]
+    return out
 
 
 def mrp_to_quat(sigma) -> tuple[Array, Array]:

@@ -121,9 +121,12 @@ def _relative(sigma_hat_BN, r0, r) -> tuple[Array, Array]:
     return f.quat_relative(b0, b, r0, r)
 
 
-def _pd(K: Array, P: Array, sigma: Array, omega: Array) -> Array:
+def _pd(K: f.Matrix, P: f.Matrix, sigma: Array, omega: Array) -> Array:
     """``-K sigma - P omega``."""
-    return -(f.matvec(K, sigma) + f.matvec(P, omega))
+    out = K @ sigma
+    out += P @ omega
+    np.negative(out, out=out)
+    return out
 
 
 class RigidBodyController(abc.ABC):
@@ -168,6 +171,7 @@ class PV(RigidBodyController):
 
     def __init__(self, K: Any, P: Any, attitudef: Any) -> None:
         self.K, self.P = _gain("K", K), _gain("P", P)
+        self._K, self._P = f.Matrix(self.K), f.Matrix(self.P)
         self.attitudef = tuple(float(x) for x in np.reshape(attitudef, 3))
         self._f0, self._f = _target_quat(attitudef)
 
@@ -178,7 +182,7 @@ class PV(RigidBodyController):
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
         q0, q = _relative(sigma_hat_BN, self._f0, self._f)
-        return _pd(self.K, self.P, f.quat_to_mrp(q0, q), omega_hat)
+        return _pd(self._K, self._P, f.quat_to_mrp(q0, q), omega_hat)
 
 
 @final
@@ -225,6 +229,7 @@ class RTOC(RigidBodyController):
         self.transport_feedforward = bool(transport_feedforward)
         self._values = _PlanCache(plan)
         self._f0, self._f = _target_quat(attitudef)
+        self._J0 = f.Matrix(self.J0)
 
     @classmethod
     def from_scenario(cls, scenario: RigidBodyScenario) -> RTOC:
@@ -253,9 +258,9 @@ class RTOC(RigidBodyController):
             return self._values(t).torque
         c1, c2 = held
         a = c1 * (t - self.t0) - c2
-        tau = f.matvec(self.J0, a)
+        tau = self._J0 @ a
         if self.transport_feedforward:
-            tau = tau + f.cross(omega_hat, f.matvec(self.J0, omega_hat))
+            tau += f.cross(omega_hat, self._J0 @ omega_hat)
         return tau
 
 
@@ -264,12 +269,13 @@ class _PlanTracker(RigidBodyController):
 
     def __init__(self, K: Any, P: Any, plan: RigidBodyPlan) -> None:
         self.K, self.P, self.plan = _gain("K", K), _gain("P", P), plan
+        self._K, self._P = f.Matrix(self.K), f.Matrix(self.P)
         self._values = _PlanCache(plan)
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
         ref = self._values(t)
         q0, q = _relative(sigma_hat_BN, ref.q0, ref.q)
-        return _pd(self.K, self.P, f.quat_to_mrp(q0, q), omega_hat)
+        return _pd(self._K, self._P, f.quat_to_mrp(q0, q), omega_hat)
 
 
 @final
@@ -309,6 +315,7 @@ class CLIPatch(RigidBodyController):
         self.J0 = np.array(inertia3("inertia", inertia))
         self.transport_feedforward = bool(transport_feedforward)
         self._values = _PlanCache(plan)
+        self._K, self._P, self._J0 = f.Matrix(self.K), f.Matrix(self.P), f.Matrix(self.J0)
 
     @classmethod
     def from_scenario(cls, scenario: RigidBodyScenario) -> CLIPatch:
@@ -321,12 +328,14 @@ class CLIPatch(RigidBodyController):
         # the relative quaternion is unit up to round-off; C = C(q) rotates R-components into B-components
         omega_r = f.quat_rotate(q0, q, ref.rate)
         domega_r = f.quat_rotate(q0, q, ref.acceleration)
-        tau = _pd(self.K, self.P, f.quat_to_mrp(q0, q), omega_hat - omega_r)
+        tau = _pd(self._K, self._P, f.quat_to_mrp(q0, q), omega_hat - omega_r)
+        J0 = self._J0
         if self.transport_feedforward:
-            tau += f.matvec(self.J0, domega_r - f.cross(omega_hat, omega_r))
-            tau += f.cross(omega_r, f.matvec(self.J0, omega_hat))
+            domega_r -= f.cross(omega_hat, omega_r)
+            tau += J0 @ domega_r
+            tau += f.cross(omega_r, J0 @ omega_hat)
         else:
-            tau += f.matvec(self.J0, domega_r)
+            tau += J0 @ domega_r
         return tau
 
 
