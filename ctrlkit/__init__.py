@@ -4,7 +4,7 @@ The public surface is what this module exports; everything in a module whose nam
 underscore is private.
 """
 
-from ctrlkit import paper, plotting
+from ctrlkit import paper, plotting, rigid_body
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
     ALL_METHODS,
@@ -35,6 +35,7 @@ from ctrlkit.optimal import (
     solve_rtoc,
 )
 from ctrlkit.plant import double_integrator, pv_loop
+from ctrlkit.rigid_body import EigenaxisPlan, RigidBodyScenario
 from ctrlkit.scenario import Scenario
 from ctrlkit.simulate import DivergenceWarning, SimulationResult, simulate
 from ctrlkit.specs import PVDesign, SecondOrderSpec, StepInfo, design_pv, pv_closed_loop, spec_from_gains
@@ -54,12 +55,14 @@ __all__ = [
     "DIPatch",
     "DIPatchTuned",
     "DivergenceWarning",
+    "EigenaxisPlan",
     "MethodStatistics",
     "MinEnergyPlan",
     "Moments",
     "OpenLoop",
     "PVDesign",
     "RTOCCLIPatch",
+    "RigidBodyScenario",
     "Scenario",
     "SecondOrderSpec",
     "SimulationResult",
@@ -78,6 +81,7 @@ __all__ = [
     "plotting",
     "pv_closed_loop",
     "pv_loop",
+    "rigid_body",
     "rtoc_determinant",
     "rtoc_matrix",
     "simulate",
