@@ -134,6 +134,8 @@ class RigidBodyController(abc.ABC):
 
     #: The method's name, as in :data:`METHODS`.
     name: ClassVar[str]
+    #: False for a method that never reads its sensors: the engine then skips forming the sensed attitude.
+    reads_sensors: ClassVar[bool] = True
 
     @classmethod
     @abc.abstractmethod
@@ -190,6 +192,7 @@ class OpenLoop(RigidBodyController):
     """The nominal plan's torque ``tau*(t)``; the sensors are never read."""
 
     name = "open_loop"
+    reads_sensors = False
 
     def __init__(self, plan: RigidBodyPlan) -> None:
         self.plan = plan

@@ -224,11 +224,12 @@ def integrate(
         sig_rec[0], om_rec[0] = sigma, omega
     torque, sample, noise = controller.torque, controller.sample, draws.noise
     every = scenario.replan_every
+    reads = getattr(controller, "reads_sensors", True)
     held = None
     with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
         for k in range(n):
             t = t0 + k * h
-            if noise is None:
+            if noise is None or not reads:
                 n_rate = 0.0
 
                 def sensed(sig):
