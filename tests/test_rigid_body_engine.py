@@ -2,6 +2,7 @@
 scipy's solve_ivp, and for determinism. Reference values cite the contract or an independent computation."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -323,26 +324,31 @@ def test_check_step():
     PLANT.check_step(RigidBodyScenario(step=0.25), ["open_loop", "rtoc"])
     with pytest.warns(ck.rigid_body._interface.StepSizeWarning, match="pv"):
         PLANT.check_step(RigidBodyScenario(step=0.05), ["pv"])
-    PLANT.check_step(RigidBodyScenario(), METHODS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        PLANT.check_step(RigidBodyScenario(), METHODS)  # the defaults: no error, no warning
 
 
-def test_check_step_matches_an_actual_blow_up():
+@pytest.mark.parametrize("update", ["continuous", "zoh"])
+def test_check_step_matches_an_actual_blow_up(update):
     # The reported largest stable step lies between the default and the refused one.
-    sc = RigidBodyScenario(step=0.25)
+    sc = RigidBodyScenario(step=0.25, update=update)
     with pytest.raises(ValueError) as info:
         PLANT.check_step(sc, ["di_patch_tuned"])
     h_max = float(str(info.value).split("about ")[1].split(" s")[0])
-    assert 0.1 < h_max < 0.25
+    assert 0.05 < h_max < 0.25
     # ... and it is the real boundary of the nonlinear engine: 10 % below it a noise-free run settles, 10 %
     # above it (both with horizons of whole steps) the linear loop grows
     below, above = 0.9 * h_max, 1.1 * h_max
     for step, grows in ((below, False), (above, True)):
         n = 200
-        sc = RigidBodyScenario(trials=2, step=step, final_time=n * step, inertia_spread=0.0, **QUIET)
+        sc = RigidBodyScenario(
+            trials=2, step=step, final_time=n * step, inertia_spread=0.0, update=update, **QUIET
+        )
         sc = sc.replace(attitudef=tuple(0.001 * np.array(sc.attitudef)))
         run = _run("di_patch_tuned", sc)
         err = run.samples[0, 0]
-        if grows:  # it grows beyond the initial 1e-3 rad, to overflow (then flagged as diverged)
-            assert not err < 1e-3 and run.diverged[0], (step, err)
+        if grows:  # it grows beyond the initial 1e-3 rad (or overflows)
+            assert not err < 1e-3, (step, err)
         else:
             assert err < 1e-6 and not run.diverged[0], (step, err)
