@@ -174,3 +174,43 @@ def test_any_plan_object_can_be_flown():
     a = integrate(wrapped, sc, draw_blocks(sc, [0])).samples
     b = integrate(make_controller("cli_patch", sc), sc, draw_blocks(sc, [0])).samples
     np.testing.assert_array_equal(a, b)
+
+
+class _Recorder(RigidBodyController):
+    name = "recorder"
+
+    def __init__(self):
+        self.seen = []
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        raise NotImplementedError
+
+    def torque(self, t, sigma_hat_BN, omega_hat, held):
+        self.seen.append((t, sigma_hat_BN.copy(), np.array(omega_hat, copy=True)))
+        return np.full((3, 1), 0.3)
+
+
+def test_sensed_attitude_and_rate_are_composed_as_the_contract_says():
+    # C_B^N = R(n_att) C_BN and omega_hat = omega + n_rate, the noise of step k held over its four stages.
+    sc = RigidBodyScenario(trials=4, attitude_noise_std=0.05, rate_noise_std=0.02, attitude0=(0.2, -0.1, 0.3))
+    draws = draw_blocks(sc, [0])
+    rec = _Recorder()
+    run = integrate(rec, sc, draws, trajectories=True)
+    for k in (0, 7, 99):
+        _, sigma_hat, omega_hat = rec.seen[4 * k]  # stage 1 of step k: the state at t_k
+        sigma = run.trajectories["sigma_BN"][:, k]
+        n_att, n_rate = draws.noise[k, :3].T, draws.noise[k, 3:].T
+        C_hat = kin.rotvec_to_dcm(n_att) @ kin.mrp_to_dcm(sigma)
+        np.testing.assert_allclose(kin.mrp_to_dcm(sigma_hat.T), C_hat, atol=1e-14)
+        np.testing.assert_allclose(omega_hat.T, run.trajectories["omega_BN_B"][:, k] + n_rate, atol=1e-15)
+        # stage 2 sees the same noise on its own state omega_2 = omega + h/2 J^-1 (tau - omega x J omega)
+        w = run.trajectories["omega_BN_B"][:, k]
+        J = draws.inertia
+        dw = np.linalg.solve(J, (0.3 - np.cross(w, (J @ w[..., None])[..., 0]))[..., None])[..., 0]
+        _, _, w_hat2 = rec.seen[4 * k + 1]
+        np.testing.assert_allclose(w_hat2.T, w + 0.005 * dw + n_rate, atol=1e-14)
+    # the attitude noise really has the drawn size: the sensed error angle ~ |n_att|
+    _, sigma_hat, _ = rec.seen[0]
+    angle = kin.mrp_error_angle(kin.relative_mrp(sigma_hat.T, np.broadcast_to(sc.attitude0, (4, 3))))
+    np.testing.assert_allclose(angle, np.linalg.norm(draws.noise[0, :3], axis=0), rtol=1e-12)
