@@ -281,7 +281,15 @@ def test_draws_follow_the_contract():
 
 @pytest.mark.parametrize("update", ["continuous", "zoh"])
 def test_per_trial_results_do_not_depend_on_grouping(update):
-    sc = RigidBodyScenario(trials=2100, misalignment_std=0.1, update=update, replan_interval=0.02)
+    # 30 steps mix every stage and several re-plans; RTOC switches (|det T| < 1e-6) 0.059 s before the end
+    sc = RigidBodyScenario(
+        trials=2100,
+        final_time=0.3,
+        misalignment_std=0.1,
+        update=update,
+        replan_interval=0.02,
+        det_threshold=1e-6,
+    )
     together = draw_blocks(sc, [0, 1, 2])
     for method in METHODS:
         ctrl = make_controller(method, sc)

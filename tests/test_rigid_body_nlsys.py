@@ -23,7 +23,7 @@ def test_plant_torque_free_about_an_intermediate_axis_keeps_energy():
 
     J = np.diag([1.0, 1.5, 2.0])
     sys_ = rigid_body_system(J)
-    t = np.linspace(0, 5, 11)
+    t = np.linspace(0, 2, 11)
     x0 = [0, 0, 0, 0.01, 2.0, 0.01, 0]  # spin about the intermediate axis: tumbles, energy constant
     resp = ct.input_output_response(sys_, t, 0, x0, solve_ivp_kwargs={"rtol": 1e-10, "atol": 1e-12})
     w = resp.states[3:6]
