@@ -63,21 +63,24 @@ _MAX_CACHE = 200_000
 
 
 class _PlanValues:
-    """A plan's values at a time, shaped for broadcasting against (3, m): the conjugate-ready quaternion of
-    ``C_RN``, ``omega*_R``, ``omega*_R'`` and ``tau*`` as (3, 1) columns."""
+    """A plan's values at a time, shaped for broadcasting against (3, m): the quaternion of ``C_RN``,
+    ``omega*_R``, ``omega*_R'`` and ``tau*`` as (3, 1) columns."""
 
     __slots__ = ("acceleration", "q", "q0", "rate", "torque")
 
-    def __init__(self, plan: RigidBodyPlan, t: float) -> None:
-        sigma = np.asarray(plan.attitude(t), dtype=float).reshape(3, 1)
-        self.q0, self.q = f.mrp_to_quat(sigma)
-        self.rate = np.asarray(plan.rate(t), dtype=float).reshape(3, 1)
-        self.acceleration = np.asarray(plan.acceleration(t), dtype=float).reshape(3, 1)
-        self.torque = np.asarray(plan.torque(t), dtype=float).reshape(3, 1)
+    def __init__(self, sigma, rate, acceleration, torque) -> None:
+        self.q0, self.q = f.mrp_to_quat(np.asarray(sigma, dtype=float).reshape(3, 1))
+        self.rate = np.asarray(rate, dtype=float).reshape(3, 1)
+        self.acceleration = np.asarray(acceleration, dtype=float).reshape(3, 1)
+        self.torque = np.asarray(torque, dtype=float).reshape(3, 1)
 
 
 class _PlanCache:
-    """Memoized :class:`_PlanValues` by time: the engine asks for the same 2n + 1 stage times each chunk."""
+    """Memoized :class:`_PlanValues` by time: the engine asks for the same 3n + 1 stage times each chunk.
+
+    :meth:`prefill` evaluates the plan once, vectorized, at a scenario's stage times (computed with the
+    engine's own float expressions, so the keys match exactly); any other time is evaluated when asked.
+    """
 
     def __init__(self, plan: RigidBodyPlan) -> None:
         if not all(
@@ -89,12 +92,29 @@ class _PlanCache:
         self.plan = plan
         self._values: dict[float, _PlanValues] = {}
 
+    def _evaluate(self, times: Array) -> list[_PlanValues]:
+        p = self.plan
+        columns = [
+            np.reshape(m(times), (len(times), 3)) for m in (p.attitude, p.rate, p.acceleration, p.torque)
+        ]
+        return [_PlanValues(*(c[i] for c in columns)) for i in range(len(times))]
+
+    def prefill(self, scenario: RigidBodyScenario) -> None:
+        """Evaluate the plan at every time the engine will ask for in ``scenario``."""
+        h, half = scenario.step, 0.5 * scenario.step
+        t_k = scenario.start_time + np.arange(scenario.steps) * h  # t0 + k*h, as the engine computes it
+        times = np.unique(np.concatenate([t_k, t_k + half, t_k + h]))
+        if len(self._values) + len(times) > _MAX_CACHE:
+            self._values.clear()
+        for t, values in zip(times.tolist(), self._evaluate(times), strict=True):
+            self._values[t] = values
+
     def __call__(self, t: float) -> _PlanValues:
         values = self._values.get(t)
         if values is None:
             if len(self._values) > _MAX_CACHE:
                 self._values.clear()
-            values = self._values[t] = _PlanValues(self.plan, t)
+            values = self._values[t] = self._evaluate(np.array([t]))[0]
         return values
 
 
@@ -200,7 +220,9 @@ class OpenLoop(RigidBodyController):
 
     @classmethod
     def from_scenario(cls, scenario: RigidBodyScenario) -> OpenLoop:
-        return cls(scenario.nominal_plan)
+        c = cls(scenario.nominal_plan)
+        c._values.prefill(scenario)
+        return c
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
         return self._values(t).torque
@@ -236,7 +258,7 @@ class RTOC(RigidBodyController):
 
     @classmethod
     def from_scenario(cls, scenario: RigidBodyScenario) -> RTOC:
-        return cls(
+        c = cls(
             scenario.nominal_plan,
             scenario.inertia,
             scenario.attitudef,
@@ -246,6 +268,8 @@ class RTOC(RigidBodyController):
             scenario.det_threshold,
             scenario.transport_feedforward,
         )
+        c._values.prefill(scenario)
+        return c
 
     def sample(self, t, sigma_hat_BN, omega_hat):
         s, horizon = t - self.t0, self.tf - self.t0
@@ -290,7 +314,9 @@ class DIPatch(_PlanTracker):
     @classmethod
     def from_scenario(cls, scenario: RigidBodyScenario) -> DIPatch:
         g = scenario.gains
-        return cls(g.K, g.P, scenario.nominal_plan)
+        c = cls(g.K, g.P, scenario.nominal_plan)
+        c._values.prefill(scenario)
+        return c
 
 
 @final
@@ -302,7 +328,9 @@ class DIPatchTuned(_PlanTracker):
     @classmethod
     def from_scenario(cls, scenario: RigidBodyScenario) -> DIPatchTuned:
         g = scenario.gains
-        return cls(g.K_tuned, g.P, scenario.nominal_plan)
+        c = cls(g.K_tuned, g.P, scenario.nominal_plan)
+        c._values.prefill(scenario)
+        return c
 
 
 @final
@@ -323,7 +351,9 @@ class CLIPatch(RigidBodyController):
     @classmethod
     def from_scenario(cls, scenario: RigidBodyScenario) -> CLIPatch:
         g = scenario.gains
-        return cls(g.K, g.P, scenario.inertia, scenario.nominal_plan, scenario.transport_feedforward)
+        c = cls(g.K, g.P, scenario.inertia, scenario.nominal_plan, scenario.transport_feedforward)
+        c._values.prefill(scenario)
+        return c
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
         ref = self._values(t)
