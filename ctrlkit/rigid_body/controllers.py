@@ -10,18 +10,15 @@ once per step (``"zoh"``); times are scalars shared by all trials. A torque is r
 With ``C = C_B^R(t)`` the attitude of the sensed body relative to the plan frame, ``F`` the target frame,
 ``K = 4 wn^2 J0``, ``P = 2 xi wn J0``, ``K' = 4 kp_tuned J0``:
 
-============== ====================================================================================
-``pv``         ``tau = -K sigma_B^F - P omega_hat``
-``open_loop``  ``tau = tau*(t)``
-``rtoc``       per axis, the one-axis RTOC re-plan from ``(v_i, omega_hat_i)`` to ``(0, 0)``, ``v`` the
-               rotation vector of ``C_B^F``; ``tau = J0 a + omega_hat x J0 omega_hat``,
-               ``a_i = c1_i s - c2_i``; ``tau*(t)`` once ``|det T| < det_threshold``
-``di_patch``   ``tau = -K sigma_B^R(t) - P omega_hat``
-``di_patch_tuned`` as ``di_patch`` with ``K'``
-``cli_patch``  Basilisk's mrpPD about the plan: ``omega_r = C omega*_R``, ``d omega = omega_hat - omega_r``,
-               ``tau = -K sigma_B^R - P d omega + J0 (C omega*_R' - omega_hat x omega_r)
-               + omega_r x J0 omega_hat``
-============== ====================================================================================
+- ``pv``: ``tau = -K sigma_B^F - P omega_hat``.
+- ``open_loop``: ``tau = tau*(t)``.
+- ``rtoc``: per axis, the one-axis RTOC re-plan from ``(v_i, omega_hat_i)`` to ``(0, 0)``, ``v`` the rotation
+  vector of ``C_B^F``; ``tau = J0 a + omega_hat x J0 omega_hat``, ``a_i = c1_i s - c2_i``; ``tau*(t)`` from
+  the first sample with ``|det T| < det_threshold`` on.
+- ``di_patch``: ``tau = -K sigma_B^R(t) - P omega_hat``.
+- ``di_patch_tuned``: as ``di_patch`` with ``K'``.
+- ``cli_patch``: Basilisk's mrpPD about the plan: ``omega_r = C omega*_R``, ``d omega = omega_hat - omega_r``,
+  ``tau = -K sigma_B^R - P d omega + J0 (C omega*_R' - omega_hat x omega_r) + omega_r x J0 omega_hat``.
 
 ``transport_feedforward=False`` drops every ``omega x`` term of a feedforward (RTOC's ``omega_hat x J0
 omega_hat``, both cross terms of ``cli_patch``, and the plan's own ``tau*``).
