@@ -51,6 +51,9 @@ class MinEnergyPlan:
     inertia: float
     terminal_weight: float | None
     coefficients: tuple[float, float, float, float]
+    #: ``x(tf) - target`` (angle, rate) of a free-endpoint plan, computed without cancellation; None: unknown
+    #: (then :attr:`terminal_cost` recomputes it from the coefficients) or a fixed-endpoint plan.
+    terminal_miss: tuple[float, float] | None = None
 
     @property
     def horizon(self) -> float:
@@ -79,11 +82,18 @@ class MinEnergyPlan:
 
     @property
     def terminal_cost(self) -> float:
-        """The terminal penalty at tf: 0 for a fixed-endpoint plan."""
-        if self.terminal_weight is None:
+        """The terminal penalty ``w/2 * |x(tf) - target|**2`` at tf: 0 for a fixed-endpoint plan.
+
+        From :attr:`terminal_miss` when it is known (accurate however large ``w``), otherwise from the
+        coefficients (which loses the miss to rounding once it is below ``1e-16`` of the state).
+        """
+        if self.terminal_weight is None or self.terminal_weight == np.inf:
             return 0.0
-        miss = np.array([self.angle(self.tf) - self.thetaf, self.rate(self.tf) - self.omegaf])
-        return float(self.terminal_weight / 2 * miss @ miss)
+        if self.terminal_miss is not None:
+            miss = np.array(self.terminal_miss)
+        else:
+            miss = np.array([self.angle(self.tf) - self.thetaf, self.rate(self.tf) - self.omegaf])
+        return float(np.sum((self.terminal_weight * miss) * miss) / 2)  # w*m first: w*m*m may not underflow
 
     def _s(self, t: ArrayLike):
         t = np.asarray(t, dtype=float)
@@ -116,7 +126,8 @@ def min_energy_plan(
     terminal_weight : float or None
         None (default): the end state is fixed. A number ``w >= 0``: the end state is free and the cost gains
         ``w/2 * [(theta(tf) - thetaf)**2 + (omega(tf) - omegaf)**2]``; as ``w`` grows the plan tends to the
-        fixed-endpoint one.
+        fixed-endpoint one, which ``w = inf`` is. Accurate to rounding for every ``w`` (worked in ``1/w``
+        for large ``w``).
 
     Returns
     -------
@@ -142,16 +153,26 @@ def min_energy_plan(
         raise ValueError(f"tf must be greater than t0, got t0={t0!r}, tf={tf!r}")
     inertia = v.positive("inertia", inertia)
     if terminal_weight is not None:
-        terminal_weight = v.nonnegative("terminal_weight", terminal_weight)
+        terminal_weight = _weight(terminal_weight)
+    tiny = np.finfo(float).tiny
+    if terminal_weight is None and ((tf - t0) ** 3 < tiny or inertia**2 < tiny):
+        # the float closed form divides by horizon**3 and multiplies by inertia**2: subnormal ones lose digits
+        raise ValueError(
+            f"horizon tf - t0 = {tf - t0!r} or inertia = {inertia!r} is too small for float arithmetic "
+            "(horizon**3 and inertia**2 must exceed 2.2e-308); rescale time or inertia"
+        )
     # numpy scalars: an extreme input overflows to inf (caught below) instead of raising mid-formula
     args = np.array([theta0, omega0, thetaf, omegaf, tf - t0, inertia])
+    miss = None
     with np.errstate(all="ignore"):
-        if terminal_weight is None:
+        if terminal_weight is None or terminal_weight == np.inf:
             c = _gen.fixed_endpoint_coefficients(*args)
+            if terminal_weight is not None:
+                miss = (0.0, 0.0)
         else:
-            c = _gen.free_endpoint_coefficients(*args, np.float64(terminal_weight))
+            c, miss = _free_endpoint(*args, terminal_weight)
     coefficients = tuple(float(x) + 0.0 for x in c)  # + 0.0 turns -0.0 into 0.0
-    if not all(np.isfinite(coefficients)):
+    if not all(np.isfinite(coefficients)) or (miss is not None and not all(np.isfinite(miss))):
         raise ValueError(
             "the plan's coefficients overflow a float: the boundary conditions, horizon or inertia are too "
             f"extreme (got c = {coefficients})"
@@ -166,7 +187,57 @@ def min_energy_plan(
         inertia=inertia,
         terminal_weight=terminal_weight,
         coefficients=coefficients,
+        terminal_miss=miss,
     )
+
+
+def _weight(value) -> float:
+    """A terminal weight: a number ``0 <= w <= inf`` (``inf``: the fixed endpoint)."""
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        w = float(value)
+    except (TypeError, ValueError):
+        w = float("nan")
+    if not w >= 0:  # also NaN
+        raise ValueError(
+            f"terminal_weight must be a number >= 0 (inf for the fixed endpoint, or None), got {value!r}"
+        )
+    return w
+
+
+def _free_endpoint(theta0, omega0, theta_t, omega_t, horizon, inertia, weight):
+    """Coefficients and terminal miss of the free-endpoint plan, correctly rounded for every ``0 <= w < inf``.
+
+    The closed form ``_gen.free_endpoint_coefficients`` is a ratio of polynomials in ``w``: its ``w**2``
+    overflows (at ``w = 1e155`` it returns the do-nothing plan), and the miss ``x(tf) - target`` computed from
+    its coefficients cancels (wrong from ``w ~ 1e17``); in floats, the 2x2 system below is also badly
+    conditioned for short horizons. So it is solved in exact rational arithmetic (``fractions.Fraction``;
+    every float is a rational) and each result rounded once. With ``G = [[T^3/3, T^2/2], [T^2/2, T]] / I^2``
+    the controllability Gramian and ``d = target - Phi x0`` the departure of the target from coasting, the
+    terminal-penalty problem gives the costate ``lambda = w (1 + w G)^-1 d = (G + I/w)^-1 d`` (which tends to
+    the fixed-endpoint ``G^-1 d`` as ``w -> inf``), the miss ``-lambda / w = -(1 + w G)^-1 d``, and
+    ``tau(s) = ((T - s) lambda_1 + lambda_2) / I``, so ``c1 = -lambda_1``, ``c2 = -(T lambda_1 + lambda_2)``.
+    """
+    from fractions import Fraction as F
+
+    T, i2, w = F(float(horizon)), F(float(inertia)) ** 2, F(float(weight))
+    a, b, c = T**3 / (3 * i2), T**2 / (2 * i2), T / i2  # G
+    d1 = F(float(theta_t)) - F(float(theta0)) - T * F(float(omega0))
+    d2 = F(float(omega_t)) - F(float(omega0))
+    # (1 + w G) y = d, y = -miss, lambda = w y
+    m11, m12, m22 = 1 + w * a, w * b, 1 + w * c
+    det = m11 * m22 - m12 * m12  # > 0: G is positive definite
+    y1, y2 = (m22 * d1 - m12 * d2) / det, (m11 * d2 - m12 * d1) / det
+    lam1, lam2 = w * y1, w * y2
+    try:
+        c1, c2 = float(-lam1), float(-(T * lam1 + lam2))
+        miss = (float(-y1) + 0.0, float(-y2) + 0.0)
+    except OverflowError:
+        nan = float("nan")  # reported as an overflow by the caller
+        return (nan,) * 4, (nan, nan)
+    _, _, c3, c4 = _gen.fixed_endpoint_coefficients(theta0, omega0, 0.0, 0.0, horizon, inertia)
+    return (c1, c2, c3, c4), miss
 
 
 def rtoc_matrix(s: ArrayLike, horizon: float) -> NDArray[np.float64]:

@@ -148,7 +148,8 @@ def test_free_endpoint_balances_penalty_and_energy():
     # the free plan is optimal among its neighbours: scaling its control by (1 +- eps) costs more
     for eps in (-1e-3, 1e-3):
         c = np.array(free.coefficients) * np.array([1 + eps, 1 + eps, 1, 1])
-        other = ck.MinEnergyPlan(**{**free.__dict__, "coefficients": tuple(c)})
+        # terminal_miss=None: the neighbour's miss is recomputed from its own coefficients
+        other = ck.MinEnergyPlan(**{**free.__dict__, "coefficients": tuple(c), "terminal_miss": None})
         assert other.cost + other.terminal_cost > free.cost + free.terminal_cost
 
 
@@ -202,8 +203,9 @@ def test_rtoc_replan_from_the_plan_is_the_plan():
         ({"inertia": -2.0}, "inertia must be > 0"),
         ({"theta0": float("nan")}, "theta0 must be a finite"),
         ({"omegaf": float("inf")}, "omegaf must be a finite"),
-        ({"terminal_weight": -1.0}, "terminal_weight must be >= 0"),
-        ({"thetaf": 1e300, "tf": 1e-300}, "overflow"),
+        ({"terminal_weight": -1.0}, "terminal_weight must be a number >= 0"),
+        ({"thetaf": 1e300, "tf": 1e-100}, "overflow"),
+        ({"thetaf": 1.0, "tf": 1e-300}, "too small for float arithmetic"),
     ],
 )
 def test_plan_errors(kwargs, match):
