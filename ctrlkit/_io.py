@@ -33,7 +33,37 @@ def check_writable(name: str, path: str | os.PathLike) -> Path:
             f"{name}: the folder {str(folder)!r} of {str(p)!r} does not exist; create it first or "
             "choose another path"
         )
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(
+            f"{name}: the folder {str(folder)!r} of {str(p)!r} is not writable; choose another path"
+        )
     return p
+
+
+@contextlib.contextmanager
+def all_or_nothing() -> Iterator[Callable[[str | os.PathLike, Callable[[str], None]], None]]:
+    """Stage several output files; publish them all when the block succeeds, none when it fails.
+
+    Yields ``stage(path, writer)``: ``writer(tmp_path)`` writes a temporary file beside ``path`` at once
+    (so a failure to write shows before anything is published); the renames happen at the end.
+    """
+    staged: list[tuple[str, Path]] = []
+    try:
+
+        def stage(path, writer):
+            p = Path(path)
+            fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=p.suffix, dir=p.parent or ".")
+            os.close(fd)
+            staged.append((tmp, p))
+            writer(tmp)
+
+        yield stage
+        for tmp, p in staged:
+            _publish(tmp, p)
+    finally:
+        for tmp, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
 
 
 @contextlib.contextmanager

@@ -7,9 +7,15 @@ Exit status: 0 success; 2 bad input or usage (one line on stderr, no traceback);
 from __future__ import annotations
 
 import argparse
+import io
 import json
+import os
+import re
+import shutil
 import sys
+import tempfile
 import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -85,8 +91,7 @@ def spec_from_args(args: argparse.Namespace) -> SecondOrderSpec:
 
 
 def _run_design(args: argparse.Namespace) -> int:
-    if args.json not in (None, "-"):
-        _io.check_writable("--json", args.json)
+    _check_outputs(args, ["json"])
     design = design_pv(spec_from_args(args))
     measured = design.step_info()
     payload = design.to_dict()
@@ -95,11 +100,8 @@ def _run_design(args: argparse.Namespace) -> int:
         "settling_time": measured.settling_time,
         "overshoot": measured.overshoot,
     }
-    if args.json == "-":
-        print(json.dumps(payload, indent=2))
+    if args.json is not None and _write_outputs({"json": (args.json, json.dumps(payload, indent=2) + "\n")}):
         return EXIT_OK
-    if args.json is not None:
-        _io.write_text(args.json, json.dumps(payload, indent=2) + "\n")
     rule = design.settling_rule
     rows = [
         ("KP", f"{design.kp:.6g}", ""),
@@ -175,7 +177,7 @@ def scenario_from_args(args: argparse.Namespace):
         )
         design = design_pv(spec)
         kp, kv = design.kp, design.kv
-    return Scenario(
+    scenario = Scenario(
         trials=args.trials,
         seed=args.seed,
         step=args.step,
@@ -196,6 +198,14 @@ def scenario_from_args(args: argparse.Namespace):
         rtoc_solver=args.rtoc_solver,
         replan_interval=args.replan_interval,
     )
+    if (kp is None) != (kv is None):
+        given, designed = ("KP", "KV") if kp is not None else ("KV", "KP")
+        value = dict(zip(("KP", "KV"), scenario.gains, strict=True))
+        _note(
+            f"{given} = {value[given]:.6g} given, {designed} = {value[designed]:.6g} designed by the paper's "
+            f"rule (xi = 0.7, ts = 0.6 s, I0 = {scenario.inertia:g})"
+        )
+    return scenario
 
 
 def _methods(text: str) -> list[str]:
@@ -213,19 +223,94 @@ def _methods(text: str) -> list[str]:
     return names
 
 
-def _output(name: str, path: str | None) -> str | None:
-    if path is not None and path != "-":
-        _io.check_writable(name, path)
-    return path
+def _plot_formats() -> dict[str, str]:
+    import matplotlib
+
+    matplotlib.use("Agg")  # a command line draws no windows
+    from matplotlib.figure import Figure
+
+    return Figure().canvas.get_supported_filetypes()
+
+
+def _check_outputs(args: argparse.Namespace, flags: Sequence[str]) -> None:
+    """Check every output flag before the run: folders exist and are writable, the plot format is known,
+    and at most one of them is ``-`` (standard output)."""
+    to_stdout = [f"--{f}" for f in flags if getattr(args, f, None) == "-"]
+    if len(to_stdout) > 1:
+        raise UsageError(f"{' and '.join(to_stdout)} each ask for standard output ('-'); choose one")
+    for flag in flags:
+        path = getattr(args, flag, None)
+        if path is None:
+            continue
+        if path != "-":
+            _io.check_writable(f"--{flag}", path)
+        if flag == "plot":
+            fmt = "png" if path == "-" else Path(path).suffix[1:].lower()
+            formats = _plot_formats()
+            if fmt not in formats:
+                raise UsageError(
+                    f"--plot: {path!r} has no figure format matplotlib writes ({fmt!r}); use a suffix among "
+                    f"{', '.join('.' + f for f in sorted(formats))}"
+                )
 
 
 def _save_figure(make_figure, path: str) -> None:
     """Draw ``make_figure()`` off screen and write it atomically to ``path`` (format from the suffix)."""
+    fig = _draw(make_figure)
+    _io.write_with(path, lambda tmp: fig.savefig(tmp, dpi=130, format=Path(path).suffix[1:] or "png"))
+
+
+def _draw(make_figure):
     import matplotlib
 
     matplotlib.use("Agg")  # a command line draws no windows
-    fig = make_figure()
-    _io.write_with(path, lambda tmp: fig.savefig(tmp, dpi=130, format=Path(path).suffix[1:] or "png"))
+    return make_figure()
+
+
+def _write_outputs(outputs: dict[str, tuple[str, object]]) -> bool:
+    """Write ``{flag: (path, content)}`` all or nothing; content is text, or a function drawing a figure.
+
+    Files are staged first and renamed together; the one ``-`` output goes to standard output last.
+    Returns whether something went to standard output.
+    """
+    stdout = None
+    with _io.all_or_nothing() as stage:
+        for path, content in outputs.values():
+            if callable(content):
+                fig = _draw(content)
+                fmt = "png" if path == "-" else Path(path).suffix[1:].lower()
+                if path == "-":
+                    buf = io.BytesIO()
+                    fig.savefig(buf, dpi=130, format=fmt)
+                    stdout = buf.getvalue()
+                else:
+                    stage(path, lambda tmp, fig=fig, fmt=fmt: fig.savefig(tmp, dpi=130, format=fmt))
+            elif path == "-":
+                stdout = content
+            else:
+                stage(
+                    path, lambda tmp, text=content: Path(tmp).write_text(text, encoding="utf-8", newline="\n")
+                )
+    if isinstance(stdout, bytes):
+        sys.stdout.flush()
+        sys.stdout.buffer.write(stdout)
+        sys.stdout.buffer.flush()
+    elif stdout is not None:
+        sys.stdout.write(stdout)
+    return stdout is not None
+
+
+def _workers(requested: int | None) -> int | None:
+    """``--workers``, capped at the number of cores with a note."""
+    cores = os.cpu_count() or 1
+    if requested is not None and requested > cores:
+        _note(f"--workers {requested} is more than the {cores} cores of this machine; using {cores}")
+        return cores
+    return requested
+
+
+def _note(text: str) -> None:
+    print(f"ctrlkit: note: {text}", file=sys.stderr)
 
 
 # ----------------------------------------------------------------------------------------- simulate
@@ -241,19 +326,24 @@ def _add_simulate(sub) -> None:
     )
     p.add_argument("--method", required=True, choices=ALL_METHODS, help="the control method")
     _add_scenario_options(p)
-    p.add_argument("--plot", metavar="PATH", help="time response figure (nominal and a few trials)")
+    p.add_argument(
+        "--plot", metavar="PATH|-", help="time response figure (nominal and a few trials; '-': PNG on stdout)"
+    )
     p.set_defaults(run=_run_simulate)
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
     from ctrlkit.simulate import simulate
 
-    _output("--plot", args.plot)
+    _check_outputs(args, ["plot"])
     scenario = scenario_from_args(args)
     if args.plot and scenario.trials > 20_000:
         raise UsageError("--plot keeps every trial's trajectory; use --trials 20000 or fewer with it")
     result = simulate(args.method, scenario, trajectories=bool(args.plot))
     st = result.statistics()
+    if args.plot == "-":  # standard output is the figure
+        _write_outputs({"plot": (args.plot, result.plot)})
+        return EXIT_OK
     print(
         f"{args.method}: {st.trials} trials, final state error {st.final_state_error.mean:+.4g} "
         f"± {st.final_state_error.std:.3g}, final rate error {st.final_rate_error.mean:+.4g} "
@@ -261,7 +351,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         + (f", {st.diverged} diverged" if st.diverged else "")
     )
     if args.plot:
-        _save_figure(result.plot, args.plot)
+        _write_outputs({"plot": (args.plot, result.plot)})
     return EXIT_OK
 
 
@@ -281,9 +371,13 @@ def _add_compare(sub) -> None:
     )
     _add_scenario_options(p)
     p.add_argument("--workers", type=_count, help="worker processes (default: all cores from 50,000 trials)")
-    p.add_argument("--json", metavar="PATH", help="write the statistics as JSON ('-' for stdout only)")
-    p.add_argument("--csv", metavar="PATH", help="write the statistics as CSV")
-    p.add_argument("--plot", metavar="PATH", help="write Figure 2 (final states with sigma ellipses)")
+    p.add_argument("--json", metavar="PATH|-", help="write the statistics as JSON ('-' for stdout only)")
+    p.add_argument("--csv", metavar="PATH|-", help="write the statistics as CSV ('-' for stdout only)")
+    p.add_argument(
+        "--plot",
+        metavar="PATH|-",
+        help="write Figure 2 (final states with sigma ellipses; '-': PNG on stdout)",
+    )
     p.add_argument(
         "--burden",
         action="store_true",
@@ -296,20 +390,21 @@ def _add_compare(sub) -> None:
 def _run_compare(args: argparse.Namespace) -> int:
     from ctrlkit.montecarlo import compare
 
-    for name in ("json", "csv", "plot"):
-        _output(f"--{name}", getattr(args, name))
+    _check_outputs(args, ["json", "csv", "plot"])
     methods = _methods(args.methods)
     scenario = scenario_from_args(args)
-    result = compare(methods, scenario, workers=args.workers, progress=None if not args.quiet else False)
-    if args.json == "-":
-        sys.stdout.write(result.to_json(burden=args.burden))
-    elif args.json:
-        result.to_json(args.json, burden=args.burden)
+    result = compare(
+        methods, scenario, workers=_workers(args.workers), progress=None if not args.quiet else False
+    )
+    outputs = {}
+    if args.json:
+        outputs["json"] = (args.json, result.to_json(burden=args.burden))
     if args.csv:
-        result.to_csv(args.csv)
+        outputs["csv"] = (args.csv, result.to_csv())
     if args.plot:
-        _save_figure(result.plot, args.plot)
-    if not args.quiet and args.json != "-":
+        outputs["plot"] = (args.plot, result.plot)
+    to_stdout = _write_outputs(outputs)
+    if not args.quiet and not to_stdout:
         print(result.table())
         print(f"({scenario.trials} trials per method, seed {scenario.seed}, {result.elapsed:.2f} s)")
     return EXIT_OK
@@ -342,24 +437,39 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out: {str(out)!r} exists and is not a folder")
-    if not out.parent.is_dir():
-        raise UsageError(f"--out: the folder {str(out.parent)!r} does not exist")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"--out: the folder {str(parent)!r} does not exist")
+    if not os.access(out if out.is_dir() else parent, os.W_OK | os.X_OK):
+        raise UsageError(f"--out: the folder {str(out if out.is_dir() else parent)!r} is not writable")
     scenario = Scenario(trials=args.trials, seed=args.seed)
     progress = False if args.quiet else None
-    table3 = compare(scenario=scenario, workers=args.workers, progress=progress)
+    workers = _workers(args.workers)
+    table3 = compare(scenario=scenario, workers=workers, progress=progress)
     # Table 2 as the paper ran it: h = 0.001 s, RTOC re-planning every 0.01 s
     table2_setting = scenario.replace(step=0.001, replan_interval=0.01)
-    table2 = compare_rtoc_solvers(table2_setting, workers=args.workers, progress=progress)
+    table2 = compare_rtoc_solvers(table2_setting, workers=workers, progress=progress)
     report = reproduction_report(table3)
     report2 = reproduction_report(table2, {"rtoc[pinv]": TABLE2["pinv"]}, title="Table 2 (RTOC, pinv column)")
 
-    out.mkdir(exist_ok=True)
-    table3.to_json(out / "table3.json")
-    table3.to_csv(out / "table3.csv")
-    table2.to_csv(out / "table2.csv")
-    _save_figure(table3.plot, str(out / "figure2.png"))
-    markdown = report.to_markdown() + "\n" + _table2_markdown(table2, report2)
-    _io.write_text(out / "report.md", markdown)
+    # all or nothing: every file is written into a temporary folder beside the target, then moved
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    try:
+        table3.to_json(staging / "table3.json")
+        table3.to_csv(staging / "table3.csv")
+        table2.to_csv(staging / "table2.csv")
+        _save_figure(table3.plot, str(staging / "figure2.png"))
+        markdown = report.to_markdown() + "\n" + _table2_markdown(table2, report2)
+        _io.write_text(staging / "report.md", markdown)
+        os.chmod(staging, 0o777 & ~_umask())
+        if not out.exists():
+            os.replace(staging, out)
+        else:
+            for name in _REPRODUCE_FILES:
+                os.replace(staging / name, out / name)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging, ignore_errors=True)
 
     print("Table 3, measured:")
     print(table3.table())
@@ -372,6 +482,12 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     print()
     print(f"wrote {', '.join(str(out / n) for n in _REPRODUCE_FILES)}")
     return EXIT_OK
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 _REPRODUCE_FILES = ("table3.json", "table3.csv", "table2.csv", "figure2.png", "report.md")
@@ -407,7 +523,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Control design from specifications, minimum-energy plans, and the Monte Carlo "
         "comparison of 'Autonomous Vehicle Control Comparison' (Vehicles, 2022).",
     )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
+    parser.add_argument(
+        "--debug", action="store_true", help="show tracebacks of unexpected errors (also after the command)"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _add_design(sub)
     _add_simulate(sub)
@@ -421,10 +539,91 @@ def _one_line(exc: BaseException) -> str:
     return str(exc).replace("\r", "\\r").replace("\n", "\\n")
 
 
+#: Stand-ins for the non-ASCII characters ctrlkit prints, for terminals that cannot show them.
+_ASCII = str.maketrans(
+    {"µ": "u", "σ": "sigma", "±": "+-", "·": "*", "²": "^2", "³": "^3", "θ": "theta", "ω": "omega",
+     "τ": "tau", "ξ": "xi", "−": "-", "→": "->", "—": "--", "–": "-", "≈": "~", "≤": "<=", "≥": ">="}
+)  # fmt: skip
+
+
+class _Transliterating:
+    """A text stream that writes through ``stream`` with ASCII stand-ins (and ``?`` for anything else)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        encoding = getattr(self._stream, "encoding", None) or "ascii"
+        safe = text.translate(_ASCII).encode(encoding, "replace").decode(encoding)
+        self._stream.write(safe)
+        return len(text)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _can_encode(stream) -> bool:
+    try:
+        "µσ±·²θω".encode(getattr(stream, "encoding", None) or "ascii")
+    except (UnicodeEncodeError, LookupError):
+        return False
+    return True
+
+
+class _Warnings:
+    """Collects warnings and prints each cause once, ``ctrlkit: warning: ...`` on one line.
+
+    Messages that differ only in a quoted name (the method: ``... of 'pv' diverged``) are one cause: the
+    first is printed with the other names appended.
+    """
+
+    def __init__(self):
+        self.groups: dict[tuple, list[str]] = {}
+
+    def show(self, message, category, filename, lineno, file=None, line=None):
+        text = _one_line(message).strip()
+        key = (category, re.sub(r"'[^']*'", "'*'", re.sub(r"\d+(\.\d+)?", "#", text)))
+        group = self.groups.setdefault(key, [])
+        if text not in group:
+            group.append(text)
+
+    def flush(self):
+        for texts in self.groups.values():
+            first = texts[0]
+            others = [m.group(0) for t in texts[1:] for m in [re.search(r"'[^']*'", t)] if m]
+            also = f" (the same for {', '.join(dict.fromkeys(others))})" if others else ""
+            print(f"ctrlkit: warning: {first}{also}", file=sys.stderr)
+        self.groups.clear()
+
+
+def _split_debug(argv: list[str]) -> tuple[list[str], bool]:
+    """Remove ``--debug`` wherever it stands before a ``--``: before or after the command."""
+    end = argv.index("--") if "--" in argv else len(argv)
+    kept = [a for a in argv[:end] if a != "--debug"] + argv[end:]
+    return kept, len(kept) < len(argv)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``ctrlkit`` command; returns the exit status."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in argv
+    argv, debug = _split_debug(list(sys.argv[1:] if argv is None else argv))
+    saved = sys.stdout, sys.stderr
+    for name in ("stdout", "stderr"):
+        if not _can_encode(getattr(sys, name)):
+            setattr(sys, name, _Transliterating(getattr(sys, name)))
+    try:
+        collected = _Warnings()
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")  # de-duplicated by _Warnings, not by the warnings registry
+            warnings.showwarning = collected.show
+            try:
+                return _main(argv, debug)
+            finally:
+                collected.flush()
+    finally:
+        sys.stdout, sys.stderr = saved
+
+
+def _main(argv: list[str], debug: bool) -> int:
     try:
         args = build_parser().parse_args(argv)
         if args.command is None:

@@ -155,7 +155,9 @@ def min_energy_plan(
     if terminal_weight is not None:
         terminal_weight = _weight(terminal_weight)
     tiny = np.finfo(float).tiny
-    if terminal_weight is None and ((tf - t0) ** 3 < tiny or inertia**2 < tiny):
+    with np.errstate(over="ignore"):
+        subnormal = np.float64(tf - t0) ** 3 < tiny or np.float64(inertia) ** 2 < tiny
+    if terminal_weight is None and subnormal:
         # the float closed form divides by horizon**3 and multiplies by inertia**2: subnormal ones lose digits
         raise ValueError(
             f"horizon tf - t0 = {tf - t0!r} or inertia = {inertia!r} is too small for float arithmetic "

@@ -52,7 +52,7 @@ def pv_law(kp: float, kv: float) -> ct.StateSpace:
     """The P+V law ``tau = KP*(theta_d - theta) - KV*omega`` (paper, eq. 21) as a static system."""
     import control as ct
 
-    kp, kv = v.nonnegative("kp", kp), v.nonnegative("kv", kv)
+    kp, kv = v.positive("kp", kp), v.nonnegative("kv", kv)
     return ct.ss(
         np.zeros((0, 0)),
         np.zeros((0, 3)),

@@ -128,10 +128,13 @@ class Scenario:
         if not 0 <= spread < 1:
             raise ValueError(f"inertia_spread must lie in [0, 1), got {self.inertia_spread!r}")
         set_(self, "inertia_spread", spread)
-        for name in ("kp", "kv"):
-            if getattr(self, name) is not None:
-                set_(self, name, v.nonnegative(name, getattr(self, name)))
-        set_(self, "kp_tuned", v.nonnegative("kp_tuned", self.kp_tuned))
+        # the same rule as specs, filters and plant: KP > 0 (without it cli_patch's filter divides by 0 and
+        # the loop does not hold its angle), KV >= 0
+        if self.kp is not None:
+            set_(self, "kp", v.positive("kp", self.kp))
+        if self.kv is not None:
+            set_(self, "kv", v.nonnegative("kv", self.kv))
+        set_(self, "kp_tuned", v.positive("kp_tuned", self.kp_tuned))
         set_(self, "det_threshold", v.nonnegative("det_threshold", self.det_threshold))
         v.choice("update", self.update, UPDATE_MODES)
         v.choice("rtoc_solver", self.rtoc_solver, RTOC_SOLVERS)

@@ -51,7 +51,7 @@ def test_scenario_rejects_unknown_fields_and_is_frozen():
         ({"noise_std": -0.1}, "noise_std must be >= 0"),
         ({"inertia": 0.0}, "inertia must be > 0"),
         ({"inertia_spread": 1.0}, r"inertia_spread must lie in \[0, 1\)"),
-        ({"kp": -1.0}, "kp must be >= 0"),
+        ({"kp": -1.0}, "kp must be > 0"),
         ({"det_threshold": -1e-3}, "det_threshold must be >= 0"),
         ({"update": "discrete"}, "update must be one of 'continuous', 'zoh'"),
         ({"rtoc_solver": "inv"}, "rtoc_solver must be one of"),
