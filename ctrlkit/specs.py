@@ -209,6 +209,9 @@ class StepInfo:
 def pv_closed_loop(kp: float, kv: float, inertia: float = 1.0) -> ct.TransferFunction:
     """The P+V loop ``KP / (I*s**2 + KV*s + KP)`` from theta_d to theta, built with ``control.feedback``.
 
+    Its input is named ``theta_d`` and its output ``theta``, so it connects by name to the patching filters
+    (whose output is ``theta_d``) in ``control.interconnect``.
+
     The velocity loop closes first, ``1/(I*s**2)`` with feedback ``KV*s``, then the position loop with
     unit feedback around ``KP`` times it: the block diagram of the paper's Figure A8.
 
@@ -217,6 +220,8 @@ def pv_closed_loop(kp: float, kv: float, inertia: float = 1.0) -> ct.TransferFun
     >>> loop = pv_closed_loop(120.0, 15.0)
     >>> print(loop.num[0][0], loop.den[0][0])
     [120.] [  1.  15. 120.]
+    >>> loop.input_labels, loop.output_labels
+    (['theta_d'], ['theta'])
     """
     import control as ct
 
@@ -225,8 +230,9 @@ def pv_closed_loop(kp: float, kv: float, inertia: float = 1.0) -> ct.TransferFun
     inertia = v.positive("inertia", inertia)
     s = ct.tf("s")
     velocity_loop = ct.feedback(1 / (inertia * s**2), kv * s)
-    loop = ct.feedback(kp * velocity_loop, 1)
-    return ct.minreal(loop, verbose=False)
+    loop = ct.minreal(ct.feedback(kp * velocity_loop, 1), verbose=False)
+    # named signals, like the filters' (tau -> theta_d): control.interconnect can connect them by name
+    return ct.tf(loop.num, loop.den, inputs="theta_d", outputs="theta", name="pv_loop")
 
 
 @dataclass(frozen=True, kw_only=True)
