@@ -7,6 +7,7 @@ Exit status: 0 success; 2 bad input or usage (one line on stderr, no traceback);
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import io
 import json
 import os
@@ -18,6 +19,7 @@ import traceback
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ctrlkit import _io
 from ctrlkit.specs import SecondOrderSpec, design_pv
@@ -127,38 +129,94 @@ def _run_design(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------------------------- scenarios
 
 
-def _add_scenario_options(p: argparse.ArgumentParser, trials: int = 1000) -> None:
-    from ctrlkit.optimal import RTOC_SOLVERS
-    from ctrlkit.scenario import UPDATE_MODES
+def _vector(length: int | None):
+    def parse(text: str) -> tuple[float, ...]:
+        parts = [p.strip() for p in text.split(",")]
+        try:
+            values = tuple(float(p) for p in parts)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+        if length is not None and len(values) != length:
+            raise argparse.ArgumentTypeError(f"expected {length} comma-separated numbers, got {text!r}")
+        return values
 
-    g = p.add_argument_group("scenario (defaults: the paper's)")
-    g.add_argument("--trials", type=_count, default=trials, help=f"Monte Carlo trials (default {trials})")
-    g.add_argument("--seed", type=_count, default=0, help="random seed (default 0)")
-    g.add_argument("--step", type=_number, default=0.01, help="RK4 step h [s] (default 0.01)")
-    g.add_argument("--start-time", type=_number, default=0.0, help="t0 [s] (default 0)")
-    g.add_argument("--final-time", type=_number, default=1.0, help="tf [s] (default 1)")
-    g.add_argument("--theta0", type=_number, default=0.0, help="initial angle (default 0)")
-    g.add_argument("--omega0", type=_number, default=0.0, help="initial rate (default 0)")
-    g.add_argument("--thetaf", type=_number, default=1.0, help="final angle (default 1)")
-    g.add_argument("--omegaf", type=_number, default=0.0, help="final rate (default 0)")
-    g.add_argument("--noise-std", type=_number, default=0.01, help="sensor noise sigma (default 0.01)")
-    g.add_argument("--inertia", type=_number, default=1.0, help="nominal inertia I0 (default 1)")
-    g.add_argument(
-        "--inertia-spread", type=_number, default=0.1, help="I ~ U(I0(1-s), I0(1+s)) (default 0.1)"
-    )
+    return parse
+
+
+def _field_parser(annotation):
+    """The argparse ``type`` for a dataclass field's annotation: int, float, str, or a tuple of floats."""
+    import types
+    import typing
+
+    args = [a for a in typing.get_args(annotation) if a is not type(None)]
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType) and len(args) == 1:
+        annotation = args[0]  # Optional[X]: None is the default, never typed on the command line
+    origin = typing.get_origin(annotation)
+    if origin is tuple:
+        items = typing.get_args(annotation)
+        return _vector(None if Ellipsis in items else len(items))
+    if annotation is bool:
+        raise TypeError("boolean fields need a flag of their own")
+    return {int: _count, float: _number, str: str}.get(annotation, str)
+
+
+def add_dataclass_options(
+    parser: argparse.ArgumentParser,
+    cls: type,
+    *,
+    title: str | None = None,
+    defaults: dict[str, Any] | None = None,
+    skip: Sequence[str] = (),
+) -> None:
+    """Add one ``--field-name`` option per field of the dataclass ``cls``, made from its metadata.
+
+    Each field's ``metadata={"help": ..., "unit": ..., "choices": ...}`` gives the help text, the unit shown
+    in brackets and the allowed values; the annotation gives the parser (``int``, ``float``, ``str``, or a
+    tuple of floats typed as comma-separated numbers, e.g. ``--omega0 0.1,0,-0.2``). ``defaults`` replaces
+    some fields' defaults on this command; ``skip`` leaves fields out. The options' values land under the
+    field names, for :func:`dataclass_kwargs`.
+    """
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    group = parser.add_argument_group(title or f"{cls.__name__} options")
+    defaults = defaults or {}
+    for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        meta = f.metadata
+        default = defaults.get(f.name, f.default)
+        unit = meta.get("unit", "")
+        if default is None:
+            shown = "None"
+        elif isinstance(default, tuple):
+            shown = ",".join(f"{x:g}" for x in default)
+        else:
+            shown = f"{default:g}" if isinstance(default, float) else str(default)
+        text = meta.get("help", f.name) + (f" [{unit}]" if unit else "") + f" (default {shown})"
+        kwargs: dict[str, Any] = {"default": default, "help": text.replace("%", "%%"), "dest": f.name}
+        if "choices" in meta:
+            kwargs["choices"] = tuple(meta["choices"])
+        else:
+            kwargs["type"] = _field_parser(hints[f.name])
+            kwargs["metavar"] = "X,Y,Z" if typing.get_origin(hints[f.name]) is tuple else None
+        group.add_argument(
+            "--" + f.name.replace("_", "-"), **{k: v for k, v in kwargs.items() if v is not None}
+        )
+
+
+def dataclass_kwargs(cls: type, args: argparse.Namespace, skip: Sequence[str] = ()) -> dict[str, Any]:
+    """The keyword arguments of ``cls`` named by the options :func:`add_dataclass_options` added."""
+    return {f.name: getattr(args, f.name) for f in dataclasses.fields(cls) if f.name not in skip}
+
+
+def _add_scenario_options(p: argparse.ArgumentParser, trials: int = 1000) -> None:
+    from ctrlkit.scenario import Scenario
+
+    add_dataclass_options(p, Scenario, title="scenario (defaults: the paper's)", defaults={"trials": trials})
+    g = p.add_argument_group("gains from specifications (instead of --kp/--kv)")
     g.add_argument("--damping-ratio", type=_number, help="design KP, KV from xi (with --settling-time)")
-    g.add_argument("--settling-time", type=_number, help="design KP, KV from ts (with --damping-ratio)")
-    g.add_argument("--kp", type=_number, help="P+V position gain (default: designed, 119.95 for I0 = 1)")
-    g.add_argument("--kv", type=_number, help="P+V velocity gain (default: designed, 15.33 for I0 = 1)")
-    g.add_argument("--kp-tuned", type=_number, default=280.0, help="KP of di_patch_tuned (default 280)")
-    g.add_argument("--det-threshold", type=_number, default=1e-3, help="RTOC switch |det T| (default 1e-3)")
-    g.add_argument("--update", choices=UPDATE_MODES, default="continuous", help="control evaluation")
-    g.add_argument("--rtoc-solver", choices=RTOC_SOLVERS, default="pinv", help="RTOC solver (default pinv)")
-    g.add_argument(
-        "--replan-interval",
-        type=_number,
-        help="RTOC re-plan period [s], a whole multiple of --step (default: every step)",
-    )
+    g.add_argument("--settling-time", type=_number, help="design KP, KV from ts [s] (with --damping-ratio)")
 
 
 def scenario_from_args(args: argparse.Namespace):
@@ -177,27 +235,7 @@ def scenario_from_args(args: argparse.Namespace):
         )
         design = design_pv(spec)
         kp, kv = design.kp, design.kv
-    scenario = Scenario(
-        trials=args.trials,
-        seed=args.seed,
-        step=args.step,
-        start_time=args.start_time,
-        final_time=args.final_time,
-        theta0=args.theta0,
-        omega0=args.omega0,
-        thetaf=args.thetaf,
-        omegaf=args.omegaf,
-        noise_std=args.noise_std,
-        inertia=args.inertia,
-        inertia_spread=args.inertia_spread,
-        kp=kp,
-        kv=kv,
-        kp_tuned=args.kp_tuned,
-        det_threshold=args.det_threshold,
-        update=args.update,
-        rtoc_solver=args.rtoc_solver,
-        replan_interval=args.replan_interval,
-    )
+    scenario = Scenario(**{**dataclass_kwargs(Scenario, args), "kp": kp, "kv": kv})
     if (kp is None) != (kv is None):
         given, designed = ("KP", "KV") if kp is not None else ("KV", "KP")
         value = dict(zip(("KP", "KV"), scenario.gains, strict=True))

@@ -23,6 +23,11 @@ MAX_STEPS = 10**7
 UPDATE_MODES = ("continuous", "zoh")
 
 
+def _knob(default: Any, help: str, unit: str, **extra: Any) -> Any:
+    """A dataclass field carrying its help text and unit: ``metadata={"help": ..., "unit": ...}``."""
+    return dataclasses.field(default=default, metadata={"help": help, "unit": unit, **extra})
+
+
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
     """A Monte Carlo setting; the defaults are the paper's (sec. 3 and Table 3).
@@ -67,25 +72,29 @@ class Scenario:
     (100, 119.95, 15.33)
     """
 
-    trials: int = 1000
-    seed: int = 0
-    step: float = 0.01
-    start_time: float = 0.0
-    final_time: float = 1.0
-    theta0: float = 0.0
-    omega0: float = 0.0
-    thetaf: float = 1.0
-    omegaf: float = 0.0
-    noise_std: float = 0.01
-    inertia: float = 1.0
-    inertia_spread: float = 0.1
-    kp: float | None = None
-    kv: float | None = None
-    kp_tuned: float = 280.0
-    det_threshold: float = 1e-3
-    update: str = "continuous"
-    rtoc_solver: str = "pinv"
-    replan_interval: float | None = None
+    # One place for each knob: the help text and unit here make the command line's flags (and any other
+    # listing of the fields); the docstring above says the same at more length.
+    trials: int = _knob(1000, "Monte Carlo trials (vehicles), >= 2", "")
+    seed: int = _knob(0, "seed of every random draw, >= 0", "")
+    step: float = _knob(0.01, "RK4 step h; divides the horizon into whole steps", "s")
+    start_time: float = _knob(0.0, "start time t0", "s")
+    final_time: float = _knob(1.0, "final time tf", "s")
+    theta0: float = _knob(0.0, "initial angle", "rad")
+    omega0: float = _knob(0.0, "initial rate", "rad/s")
+    thetaf: float = _knob(1.0, "final angle", "rad")
+    omegaf: float = _knob(0.0, "final rate", "rad/s")
+    noise_std: float = _knob(0.01, "sensor noise sigma (angle and rate)", "rad, rad/s")
+    inertia: float = _knob(1.0, "nominal inertia I0", "kg·m²")
+    inertia_spread: float = _knob(0.1, "true inertia ~ U(I0(1-s), I0(1+s)), s in [0, 1)", "")
+    kp: float | None = _knob(None, "P+V position gain; None: designed (119.95 for I0 = 1)", "N·m/rad")
+    kv: float | None = _knob(None, "P+V velocity gain; None: designed (15.33 for I0 = 1)", "N·m·s/rad")
+    kp_tuned: float = _knob(280.0, "KP of di_patch_tuned", "N·m/rad")
+    det_threshold: float = _knob(1e-3, "RTOC switches to the open-loop plan below this |det T|", "s⁴")
+    update: str = _knob("continuous", "control evaluation", "", choices=UPDATE_MODES)
+    rtoc_solver: str = _knob("pinv", "RTOC solver of [T] p = b", "", choices=RTOC_SOLVERS)
+    replan_interval: float | None = _knob(
+        None, "RTOC re-plan period, a whole multiple of the step; None: every step", "s"
+    )
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
