@@ -32,6 +32,8 @@ __all__ = [
 #: The ways :func:`solve_rtoc` can solve ``[T] p = b``: the paper's pseudo-inverse, LU, least squares and the
 #: closed form derived in SymPy.
 RTOC_SOLVERS = ("pinv", "solve", "lstsq", "analytic")
+#: The largest relative error (``cond(T) * eps``) a matrix solver's re-plan may carry before it is refused.
+MAX_RTOC_ERROR = 1e-6
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -346,6 +348,16 @@ def rtoc_operator(s: float, horizon: float, solver: str = "pinv") -> NDArray[np.
     """The 4x4 matrix mapping ``b`` to ``p`` for a matrix solver: pinv(T), T^-1 by LU or by least squares."""
     v.choice("solver", solver, RTOC_SOLVERS[:3])
     matrix = rtoc_matrix(s, horizon)
+    # a matrix solver loses about log10(cond) digits; near the end cond(T) passes 1e16 and pinv/lstsq/LU
+    # return finite answers that are entirely wrong (100 % error), so refuse before that
+    cond = np.linalg.cond(matrix)
+    if not cond * np.finfo(float).eps <= MAX_RTOC_ERROR:
+        raise ValueError(
+            f"[T] at s={s!r} (horizon {horizon!r}) has condition number {cond:.2g}: solver {solver!r} would "
+            f"keep fewer than {-np.log10(MAX_RTOC_ERROR):.0f} correct digits of the re-plan; use "
+            "solver='analytic' (the exact closed form, accurate up to the end) or det_threshold > 0 (the "
+            "paper's switch to the open-loop plan)"
+        )
     if solver == "pinv":
         return np.linalg.pinv(matrix)
     if solver == "solve":

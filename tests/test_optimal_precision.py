@@ -80,7 +80,10 @@ def test_free_endpoint_plan_matches_high_precision(
         assert abs(got - ref) <= 2 * EPS * abs(ref) + tiny
     c1, c2 = c_ref[:2]
     terms = horizon * (c1**2 * horizon**2 + 3 * abs(c1 * c2) * horizon + 3 * c2**2) / (6 * inertia**2)
-    assert abs(plan.cost - cost_ref) <= K * EPS * terms + tiny
+    # a product c_i*c_j that falls among the subnormals rounds with an absolute error up to 2.2e-308,
+    # which the formula scales by up to T^3 / I^2
+    subnormal = np.finfo(float).tiny * horizon * (1 + horizon**2) / inertia**2
+    assert abs(plan.cost - cost_ref) <= K * EPS * terms + subnormal
     # w/2 |m|^2 from the rounded miss: a few roundings
     assert abs(plan.terminal_cost - terminal_ref) <= K * EPS * terminal_ref + tiny
 
@@ -121,3 +124,53 @@ def test_fixed_endpoint_refuses_subnormal_intermediates(horizon, inertia):
     # the free-endpoint plan is solved exactly and accepts them
     plan = ck.min_energy_plan(0.0, 0.0, 1e-300, 0.0, tf=horizon, inertia=inertia, terminal_weight=1.0)
     assert all(np.isfinite(plan.coefficients))
+
+
+def _rtoc_reference(s, horizon, b):
+    # [T] p = b solved in 80 digits from the exact float inputs (DESIGN.md's rows)
+    with mpmath.workdps(80):
+        s, T = mpmath.mpf(s), mpmath.mpf(horizon)
+        M = mpmath.matrix(
+            [
+                [s**3 / 6, -(s**2) / 2, s, 1],
+                [s**2 / 2, -s, 1, 0],
+                [T**3 / 6, -(T**2) / 2, T, 1],
+                [T**2 / 2, -T, 1, 0],
+            ]
+        )
+        p = mpmath.lu_solve(M, mpmath.matrix([mpmath.mpf(x) for x in b]))
+        inverse = M**-1
+        as_array = lambda m, n: np.array([[float(m[i, j]) for j in range(n)] for i in range(4)])  # noqa: E731
+        return as_array(p, 1).ravel(), as_array(inverse, 4), as_array(M, 4)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.floats(-2, 2).map(lambda x: 10.0**x),
+    st.floats(0, 12),
+    st.lists(st.floats(-10, 10, allow_nan=False), min_size=4, max_size=4),
+    st.sampled_from(ck.RTOC_SOLVERS),
+)
+@example(1.0, 9.0, [0.3, -1.0, 1.0, 0.0], "pinv")  # 1e-9 s before the end: pinv was 100 % wrong, silently
+@example(100.0, 4.0, [0.3, -1.0, 1.0, 0.0], "solve")
+def test_rtoc_solvers_are_accurate_or_refuse(horizon, digits_left, b, solver):
+    # s = T (1 - 10^-d): from mid-manoeuvre up to 1e-12 of the horizon before the end
+    s = horizon * (1 - 10.0**-digits_left)
+    if not 0 <= s < horizon:
+        return
+    try:
+        p = ck.solve_rtoc(s, horizon, b, solver=solver)
+    except ValueError as exc:
+        assert solver != "analytic" and "condition number" in str(exc)
+        return
+    ref, inverse, matrix = _rtoc_reference(s, horizon, b)
+    if solver == "analytic":
+        # Skeel's componentwise bound: rounding the data (b and the entries of [T]) by eps moves p by up to
+        # eps * (|T^-1| |b| + |T^-1| |T| |p|); T - s carries its own rounding eps*T/(T - s) on top
+        skeel = np.abs(inverse) @ np.abs(b) + np.abs(inverse) @ np.abs(matrix) @ np.abs(ref)
+        tol = K * EPS * max(1.0, horizon / (horizon - s)) * skeel
+        assert np.all(np.abs(p - ref) <= tol + 1e-300)
+    else:
+        # a backward-stable 4x4 solve: norm-wise error cond(T) * eps (refused above 1e-6), a factor for n = 4
+        tol = 4 * K * np.linalg.cond(ck.rtoc_matrix(s, horizon)) * EPS
+        assert np.abs(p - ref).max() <= tol * (np.abs(ref).max() + 1e-300)

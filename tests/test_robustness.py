@@ -81,8 +81,8 @@ def test_rtoc_solvers_stay_finite_near_the_singular_end(solver):
     for gap in (1e-2, 1e-4, 1e-6, 1e-9):
         try:
             p = ck.solve_rtoc(1.0 - gap, 1.0, b, solver=solver)
-        except ValueError as exc:  # LU may find [T] singular to working precision; it says so
-            assert solver == "solve" and "singular to working precision" in str(exc)
+        except ValueError as exc:  # a matrix solver refuses where cond(T) would eat its digits; it says so
+            assert solver != "analytic" and "condition number" in str(exc)
             continue
         assert np.all(np.isfinite(p)), (solver, gap)
     # and a whole run with the switch disabled: RTOC re-plans up to the last step
