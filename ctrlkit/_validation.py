@@ -56,3 +56,19 @@ def choice(name: str, value: Any, options: Iterable[str]) -> str:
         valid = ", ".join(repr(o) for o in options)
         raise ValueError(f"{name} must be one of {valid}, got {value!r}")
     return value
+
+
+def normal_range(what: str, **values: float) -> None:
+    """Refuse intermediate results outside the normal float range (subnormal, zero, overflowed or NaN).
+
+    A subnormal number keeps fewer than 16 digits, so a formula through it returns a plausible, inaccurate
+    answer; the message names the quantities and says what to do.
+    """
+    tiny, huge = 2.2250738585072014e-308, 1.7976931348623157e308
+    bad = {k: x for k, x in values.items() if not tiny <= abs(x) <= huge}
+    if bad:
+        shown = ", ".join(f"{k} = {x!r}" for k, x in bad.items())
+        raise ValueError(
+            f"{what}: {shown} is outside the range of float arithmetic (2.2e-308 to 1.8e308), where the "
+            "result would lose digits silently; rescale time or inertia"
+        )

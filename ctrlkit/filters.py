@@ -65,6 +65,7 @@ def control_law_inversion_filter(kp: float, kv: float, inertia: float = 1.0) -> 
 
     kp, kv = v.positive("kp", kp), v.nonnegative("kv", kv)
     inertia = v.positive("inertia", inertia)
+    v.normal_range("control_law_inversion_filter", **{"kp*inertia": kp * inertia})
     return ct.tf(
         [inertia, kv, kp], [kp * inertia, 0.0, 0.0], inputs="tau", outputs="theta_d", name="cli_filter"
     )

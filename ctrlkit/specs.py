@@ -320,8 +320,13 @@ def design_pv(spec: SecondOrderSpec) -> PVDesign:
     if not isinstance(spec, SecondOrderSpec):
         raise TypeError(f"spec must be a SecondOrderSpec, got {type(spec).__name__}")
     wn = spec.natural_frequency
-    kp = spec.inertia * wn**2
+    try:  # the paper's formulas exactly as they were (Table 3 is reproduced bit for bit from them)
+        wn2 = wn**2
+    except OverflowError:
+        wn2 = math.inf  # refused below
+    kp = spec.inertia * wn2
     kv = 2 * spec.damping_ratio * wn * spec.inertia
+    v.normal_range("design_pv", natural_frequency=wn, natural_frequency_squared=float(wn2), kp=kp, kv=kv)
     return PVDesign(
         kp=kp,
         kv=kv,
@@ -348,6 +353,7 @@ def spec_from_gains(
     kp = v.positive("kp", kp)
     kv = v.positive("kv", kv)
     inertia = v.positive("inertia", inertia)
+    v.normal_range("spec_from_gains", **{"kp/inertia": kp / inertia, "kv/(2*inertia)": kv / (2 * inertia)})
     wn = math.sqrt(kp / inertia)
     if not (0 < wn < math.inf) or not math.isfinite(kv / (2 * inertia * wn)):
         raise ValueError(

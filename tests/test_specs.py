@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 import ctrlkit as ck
@@ -200,3 +202,48 @@ def test_cli_bad_input_exits_2_with_one_line(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+# --- accuracy over the whole accepted range (issue 11) ---------------------------------------------------
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.floats(1e-3, 0.999),
+    st.floats(-200, 200).map(lambda x: 10.0**x),
+    st.floats(-200, 200).map(lambda x: 10.0**x),
+)
+@example(0.7, 1e300, 1.0)  # omega_n^2 = 5e-600: refused by the spec itself
+@example(0.86, 1.4e156, 1.1e4)  # omega_n^2 subnormal: kp kept 12 digits, silently
+def test_design_and_its_inverse_are_accurate_or_refuse(xi, ts, inertia):
+    import mpmath
+
+    refused = ("outside the range of float arithmetic", "overflow or underflow a float")
+    try:
+        design = ck.design_pv(ck.SecondOrderSpec(damping_ratio=xi, settling_time=ts, inertia=inertia))
+    except ValueError as exc:
+        assert any(m in str(exc) for m in refused), exc
+        return
+    # paper sec. 2.1 in 40 digits: wn = 4.6/(xi ts), KP = I wn^2, KV = 2 xi wn I; the float formulas round
+    # three or four times: 4 eps
+    with mpmath.workdps(40):
+        wn = mpmath.mpf(4.6) / (mpmath.mpf(xi) * mpmath.mpf(ts))
+        kp, kv = mpmath.mpf(inertia) * wn**2, 2 * mpmath.mpf(xi) * wn * mpmath.mpf(inertia)
+    eps = np.finfo(float).eps
+    assert design.kp == pytest.approx(float(kp), rel=4 * eps)
+    assert design.kv == pytest.approx(float(kv), rel=4 * eps)
+    try:
+        spec = ck.spec_from_gains(design.kp, design.kv, inertia=inertia)
+    except ValueError as exc:
+        assert "outside the range of float arithmetic" in str(exc)
+        return
+    # the round trip: a handful of roundings each way (sqrt halves the relative error of kp/I)
+    assert spec.damping_ratio == pytest.approx(xi, rel=16 * eps)
+    assert spec.settling_time == pytest.approx(ts, rel=16 * eps)
+
+
+@pytest.mark.parametrize(("kp", "inertia"), [(1e200, 1e200), (1e-200, 1e-200)])
+def test_cli_filter_refuses_a_denominator_out_of_float_range(kp, inertia):
+    # KP*I0 = 1e400 overflows, 1e-400 underflows: the filter would be inf or 1/0
+    with pytest.raises(ValueError, match=r"kp\*inertia = .* outside the range of float arithmetic"):
+        ck.control_law_inversion_filter(kp, 1.0, inertia)
