@@ -11,8 +11,10 @@ if TYPE_CHECKING:
     from ctrlkit.simulate import SimulationResult
 
 __all__ = [
+    "METHOD_COLORS",
     "PAPER_TITLES",
     "covariance_ellipse",
+    "method_color",
     "plot_final_states",
     "plot_patch_tracking",
     "plot_plan",
@@ -20,6 +22,55 @@ __all__ = [
     "plot_sweep",
     "plot_time_response",
 ]
+
+
+#: One colour per method in every figure (and notebook): import it rather than choosing colours again.
+METHOD_COLORS = {
+    "pv": "tab:blue",
+    "open_loop": "tab:orange",
+    "rtoc": "tab:green",
+    "di_patch": "tab:red",
+    "di_patch_tuned": "tab:purple",
+    "cli_patch": "tab:brown",
+    "rtoc_cli_patch": "tab:pink",
+}
+_SPARE_COLORS = ("tab:olive", "tab:cyan", "tab:gray", "navy", "teal", "darkgoldenrod", "crimson")
+
+#: Units of the figures of merit (J = 1/2 integral of tau^2 dt).
+METRIC_UNITS = {"final_state_error": "rad", "final_rate_error": "rad/s", "cost": "N²·m²·s"}
+
+
+def method_color(name: str) -> str:
+    """The colour of ``name`` in every figure: :data:`METHOD_COLORS`, or a fixed spare colour for others.
+
+    Examples
+    --------
+    >>> method_color("pv"), method_color("rtoc[pinv]") == method_color("rtoc")
+    ('tab:blue', True)
+    """
+    base = name.split("[", 1)[0]
+    if base in METHOD_COLORS:
+        return METHOD_COLORS[base]
+    return _SPARE_COLORS[sum(map(ord, name)) % len(_SPARE_COLORS)]
+
+
+def _rtoc_switch_time(scenario) -> float | None:
+    """When RTOC hands over to the open-loop plan: ``|det T| = (tf - t)^4/12 < det_threshold``."""
+    if scenario.det_threshold <= 0:
+        return None
+    t = scenario.final_time - (12 * scenario.det_threshold) ** 0.25
+    return max(t, scenario.start_time)
+
+
+def _readable_ticks(ax) -> None:
+    """At most 5 ticks, with an offset for tiny spreads around a large value (degenerate spreads)."""
+    from matplotlib.ticker import MaxNLocator, ScalarFormatter
+
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(MaxNLocator(nbins=4, min_n_ticks=2))
+        formatter = ScalarFormatter(useOffset=True)
+        formatter.set_powerlimits((-3, 4))
+        axis.set_major_formatter(formatter)
 
 
 def _pyplot():
@@ -59,17 +110,24 @@ def plot_time_response(result: SimulationResult, trials: int = 5, ax=None):
         nominal_label = "minimum-energy plan"
     shown = range(min(int(trials), result.theta.shape[0]))
     series = [
-        ("angle θ", result.theta, nominal[0], t),
-        ("rate ω", result.omega, nominal[1], t),
-        ("torque τ", result.torque, nominal[2][:-1], t[:-1]),
+        ("angle θ [rad]", result.theta, nominal[0], t),
+        ("rate ω [rad/s]", result.omega, nominal[1], t),
+        ("torque τ [N·m]", result.torque, nominal[2][:-1], t[:-1]),
     ]
+    switch = _rtoc_switch_time(result.scenario) if result.method.startswith("rtoc") else None
     for axis, (label, data, reference, time) in zip(axes, series, strict=True):
         for i in shown:
-            axis.plot(time, data[i], lw=0.8, alpha=0.7, label=f"trial {i} (I = {result.inertia[i]:.3f})")
+            axis.plot(
+                time, data[i], lw=0.8, alpha=0.7, label=f"trial {i} (I = {result.inertia[i]:.3f} kg·m²)"
+            )
         axis.plot(time, reference, "k--", lw=1.2, label=nominal_label)
+        if switch is not None:
+            axis.axvline(switch, color="0.4", ls=":", lw=1.2, label=f"RTOC → open loop at t = {switch:.3f} s")
         axis.set_ylabel(label)
         axis.grid(True, alpha=0.3)
-    axes[0].legend(fontsize="small", loc="best")
+        _readable_ticks(axis)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize="small", loc="outside lower center", ncols=2)
     axes[-1].set_xlabel("time t [s]")
     axes[0].set_title(f"{result.method}: {len(shown)} of {result.scenario.trials} trials")
     return fig
@@ -112,43 +170,86 @@ def plot_final_states(result: ComparisonResult, fig=None, sigmas=(1, 2, 3)):
     covariance surround them; axes are equal. Returns the matplotlib figure.
     """
     plt = _pyplot()
+    import matplotlib.patheffects as pe
+
     names = result.methods
     cols = min(3, len(names))
     rows = -(-len(names) // cols)
     if fig is None:
-        fig = plt.figure(figsize=(4.2 * cols, 4.0 * rows), layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+        fig = plt.figure(figsize=(4.2 * cols, 4.0 * rows + 0.6), layout="constrained")
+    # the methods are compared on the same scale: shared axes
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True).ravel()
     sc = result.scenario
     target = np.array([sc.thetaf, sc.omegaf])
     kp, kv = sc.gains
+    halo = [pe.withStroke(linewidth=3.0, foreground="white")]  # readable over a dense scatter
+    extent = [np.inf, -np.inf, np.inf, -np.inf]
     for ax, name in zip(axes, names, strict=False):
         st = result.statistics[name]
         mean = target + np.array([st.final_state_error.mean, st.final_rate_error.mean])
         cov = st.covariance[:2, :2]
+        color = method_color(name)
         if result.samples is not None:
             pts = result.samples[name][:, :2] + target
-            ax.plot(pts[:, 0], pts[:, 1], ".", ms=2, alpha=0.5, color="tab:blue", label="trials")
+            n = len(pts)
+            # 1e3 to 1e6 points: smaller and fainter as they grow, rasterized so a vector file stays small
+            ax.plot(
+                pts[:, 0], pts[:, 1], ".", color=color, ms=max(0.5, 3.0 / max(1.0, np.log10(n) - 2)),
+                alpha=float(np.clip(30 / np.sqrt(n), 0.03, 0.6)), label="trials", zorder=1, rasterized=True,
+            )  # fmt: skip
         for k, style in zip(sigmas, ("-", "--", ":"), strict=False):
             ring = covariance_ellipse(mean, cov, k)
-            ax.plot(ring[:, 0], ring[:, 1], style, color="tab:red", lw=1.0, label=f"{k}σ")
-        ax.plot(*target, "k+", ms=10, label="target")
+            ax.plot(
+                ring[:, 0],
+                ring[:, 1],
+                style,
+                color="black",
+                lw=1.3,
+                label=f"{k}σ",
+                zorder=3,
+                path_effects=halo,
+            )
+            if np.all(np.isfinite(ring)):
+                extent = [
+                    min(extent[0], ring[:, 0].min()), max(extent[1], ring[:, 0].max()),
+                    min(extent[2], ring[:, 1].min()), max(extent[3], ring[:, 1].max()),
+                ]  # fmt: skip
+        # the mean, visible even when the spread is degenerate (no noise, no inertia spread)
+        ax.plot(*mean, "o", mfc="none", mec=color, ms=7, mew=1.5, label="mean", zorder=4, path_effects=halo)
+        ax.plot(*target, "+", color="black", ms=12, mew=1.5, label="target", zorder=5)
         gains = ""
         if name in ("pv", "di_patch", "cli_patch"):
-            gains = f"\nKP = {kp:.2f}, KV = {kv:.2f}"
+            gains = f"\nKP = {kp:.2f} N·m/rad, KV = {kv:.2f} N·m·s/rad"
         elif name == "di_patch_tuned":
-            gains = f"\nKP = {sc.kp_tuned:.0f}, KV = {kv:.2f}"
-        ax.set_title(PAPER_TITLES.get(name, name) + gains, fontsize="medium")
-        ax.set_xlabel("final state θ(tf)")
-        ax.set_ylabel("final rate ω(tf)")
-        ax.set_aspect("equal", adjustable="datalim")
+            gains = f"\nKP = {sc.kp_tuned:.0f} N·m/rad, KV = {kv:.2f} N·m·s/rad"
+        ax.set_title(PAPER_TITLES.get(name, name) + gains, fontsize="medium", color=color)
+        ax.set_xlabel("final state θ(tf) [rad]")
+        ax.set_ylabel("final rate ω(tf) [rad/s]")
         ax.grid(True, alpha=0.3)
-        ax.ticklabel_format(useOffset=False)
+        if result.samples is None:
+            ax.text(
+                0.02, 0.02, f"scatter not kept ({sc.trials} trials): ellipses from the streamed statistics",
+                transform=ax.transAxes, fontsize="x-small", color="0.3", va="bottom",
+            )  # fmt: skip
+    # limits: the largest 3-sigma ellipse and the target, never narrower than round-off around them
+    xs = [extent[0], extent[1], target[0]]
+    ys = [extent[2], extent[3], target[1]]
+    xs, ys = [x for x in xs if np.isfinite(x)], [y for y in ys if np.isfinite(y)]
+    for setter, values, centre in ((axes[0].set_xlim, xs, target[0]), (axes[0].set_ylim, ys, target[1])):
+        lo, hi = min(values), max(values)
+        floor = 1e-6 * max(1.0, abs(centre))  # a degenerate spread (no noise, no inertia spread)
+        pad = max(0.08 * (hi - lo), floor)
+        setter(lo - pad, hi + pad)
+    for ax in axes[: len(names)]:
+        _readable_ticks(ax)
+        ax.tick_params(labelbottom=True, labelleft=True)
     for ax in axes[len(names) :]:
         ax.set_visible(False)
-    axes[0].legend(fontsize="small", loc="best")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize="small", loc="outside lower center", ncols=len(labels))
     fig.suptitle(
-        f"Monte Carlo, n = {sc.trials}: noise σ = {sc.noise_std:g}, I = {sc.inertia:g} ± "
-        f"{100 * sc.inertia_spread:g} %, RK4 h = {sc.step:g} s"
+        f"Monte Carlo, n = {sc.trials}: noise σ = {sc.noise_std:g} rad, rad/s; I = {sc.inertia:g} kg·m² ± "
+        f"{100 * sc.inertia_spread:g} %; RK4 h = {sc.step:g} s"
     )
     return fig
 
@@ -173,8 +274,8 @@ def plot_step_responses(designs, labels=None, ax=None, settling_band: float = 0.
     ax.axhspan(
         1 - settling_band, 1 + settling_band, color="0.85", zorder=0, label=f"±{100 * settling_band:g} % band"
     )
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("θ / θd")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("θ / θd [rad/rad]")
     ax.set_title("step responses: dashed = formula ts, dotted = measured ts")
     ax.legend(fontsize="small")
     ax.grid(True, alpha=0.3)
@@ -186,7 +287,10 @@ def plot_plan(plan, ax=None, points: int = 201):
     fig, axes = _figure_axes(ax, 3, (6, 6))
     t = np.linspace(plan.t0, plan.tf, points)
     for axis, values, label in zip(
-        axes, (plan.angle(t), plan.rate(t), plan.torque(t)), ("θ*", "ω*", "τ*"), strict=True
+        axes,
+        (plan.angle(t), plan.rate(t), plan.torque(t)),
+        ("θ* [rad]", "ω* [rad/s]", "τ* [N·m]"),
+        strict=True,
     ):
         axis.plot(t, values)
         axis.set_ylabel(label)
@@ -209,14 +313,14 @@ def plot_patch_tracking(scenario, methods=("di_patch", "di_patch_tuned", "cli_pa
     axes[0].plot(t, optimal, "k--", label="θ* (the plan)")
     for m in methods:
         theta = nominal_response(m, scenario).outputs[0]
-        axes[0].plot(t, theta, label=PAPER_TITLES.get(m, m))
-        axes[1].plot(t, theta - optimal, label=m)
-    axes[0].set_ylabel("θ(t)")
-    axes[1].set_ylabel("θ(t) − θ*(t)")
+        axes[0].plot(t, theta, color=method_color(m), label=PAPER_TITLES.get(m, m))
+        axes[1].plot(t, theta - optimal, color=method_color(m))
+    axes[0].set_ylabel("θ(t) [rad]")
+    axes[1].set_ylabel("θ(t) − θ*(t) [rad]")
     axes[1].set_xlabel("time t [s]")
     for axis in axes:
         axis.grid(True, alpha=0.3)
-        axis.legend(fontsize="small")
+    axes[0].legend(fontsize="small")  # the figure's one legend: the lower panel has the same lines
     axes[0].set_title("noise-free, I = I0: which filter lets the loop fly the plan")
     return fig
 
@@ -230,11 +334,25 @@ def plot_sweep(results, parameter: str, metric: str = "final_state_error", ax=No
     fig, (ax,) = _figure_axes(ax, 1, (7, 4))
     values = list(results)
     methods = results[values[0]].methods
-    for m in methods:
-        ax.plot(values, [results[v].statistics[m][metric].std for v in values], "o-", label=m)
+    curves = {
+        m: np.array([results[v].statistics[m][metric].std for v in values], dtype=float) for m in methods
+    }
+    top = max((np.nanmax(c) for c in curves.values() if np.any(np.isfinite(c))), default=1.0)
+    # a log axis down to 1e-12 of the largest value: below that is round-off (e.g. the spread of a
+    # noise-free run), drawn on the floor instead of stretching the axis over twenty decades
+    floor = top * 1e-12 if top > 0 else 1e-300
+    clipped = False
+    for m, c in curves.items():
+        low = c < floor
+        clipped |= bool(np.any(low))
+        ax.plot(values, np.where(low, floor, c), "o-", color=method_color(m), label=m)
+    unit = METRIC_UNITS.get(metric, "")
     ax.set_xlabel(parameter)
-    ax.set_ylabel(f"std of {metric.replace('_', ' ')}")
+    ax.set_ylabel(f"std of {metric.replace('_', ' ')}" + (f" [{unit}]" if unit else ""))
     ax.set_yscale("log")
+    ax.set_ylim(bottom=floor / 2 if clipped else None)
+    if clipped:
+        ax.axhline(floor, color="0.5", lw=0.8, ls=":", label="≤ round-off (1e-12 of the largest)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
     return fig

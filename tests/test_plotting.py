@@ -1,0 +1,122 @@
+"""Figures an engineer can read (issue 11): units, legends, shared axes, ellipses above the scatter, one
+colour per method, degenerate spreads, the RTOC switch time, log axes without round-off."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import pytest
+
+import ctrlkit as ck
+from ctrlkit import plotting
+
+UNITS = ("[rad]", "[rad/s]", "[N·m]", "[s]")
+
+
+@pytest.fixture(autouse=True)
+def _close():
+    yield
+    plt.close("all")
+
+
+def _visible(fig):
+    return [ax for ax in fig.axes if ax.get_visible()]
+
+
+def test_final_states_figure_units_legend_shared_axes_and_zorder():
+    res = ck.compare(["pv", "rtoc", "cli_patch", "open_loop"], ck.Scenario(trials=300))
+    fig = res.plot()
+    axes = _visible(fig)
+    assert len(axes) == 4
+    for ax in axes:
+        assert ax.get_xlabel() == "final state θ(tf) [rad]" and ax.get_ylabel() == "final rate ω(tf) [rad/s]"
+        scatter = [ln for ln in ax.lines if ln.get_label() == "trials"]
+        rings = [ln for ln in ax.lines if ln.get_label() in ("1σ", "2σ", "3σ")]
+        assert len(scatter) == 1 and len(rings) == 3
+        assert all(r.get_zorder() > scatter[0].get_zorder() for r in rings)
+    # shared: one set of limits for every method
+    assert len({ax.get_xlim() for ax in axes}) == 1 and len({ax.get_ylim() for ax in axes}) == 1
+    # the largest 3-sigma ellipse fits inside them
+    lo, hi = axes[0].get_xlim()
+    for ax in axes:
+        ring = next(ln for ln in ax.lines if ln.get_label() == "3σ").get_xdata()
+        assert lo <= ring.min() and ring.max() <= hi
+    assert len(fig.legends) == 1 and not any(ax.get_legend() for ax in axes)
+
+
+def test_one_colour_per_method_across_figures():
+    res = ck.compare(["pv", "rtoc"], ck.Scenario(trials=50))
+    fig = res.plot()
+    for ax, name in zip(_visible(fig), ["pv", "rtoc"], strict=True):
+        scatter = next(ln for ln in ax.lines if ln.get_label() == "trials")
+        assert matplotlib.colors.same_color(scatter.get_color(), plotting.METHOD_COLORS[name])
+    sweep = {s: ck.compare(["pv", "rtoc"], ck.Scenario(trials=20, noise_std=s)) for s in (0.01, 0.02)}
+    fig2 = plotting.plot_sweep(sweep, "sensor noise σ [rad]")
+    lines = {ln.get_label(): ln for ln in fig2.axes[0].lines}
+    for name in ("pv", "rtoc"):
+        assert matplotlib.colors.same_color(lines[name].get_color(), plotting.METHOD_COLORS[name])
+    assert len(set(plotting.METHOD_COLORS.values())) == len(plotting.METHOD_COLORS)
+    assert set(ck.ALL_METHODS) <= set(plotting.METHOD_COLORS)
+
+
+def test_no_scatter_kept_is_said_on_the_figure():
+    res = ck.compare(["pv"], ck.Scenario(trials=200), keep_samples=False)
+    (ax,) = _visible(res.plot())
+    assert any("scatter not kept" in t.get_text() for t in ax.texts)
+    assert not [ln for ln in ax.lines if ln.get_label() == "trials"]
+
+
+def test_degenerate_spread_keeps_readable_limits_and_ticks():
+    # no noise, no inertia spread: every trial ends at the same point, the covariance is zero
+    res = ck.compare(["pv"], ck.Scenario(trials=10, noise_std=0.0, inertia_spread=0.0))
+    fig = res.plot()
+    fig.canvas.draw()
+    (ax,) = _visible(fig)
+    for lo, hi in (ax.get_xlim(), ax.get_ylim()):
+        assert hi - lo >= 1e-6  # not a span of round-off
+    labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
+    assert 2 <= len(labels) <= 6 and max(len(t) for t in labels) <= 12
+    means = [ln for ln in ax.lines if ln.get_label() == "mean"]
+    assert len(means) == 1  # the point itself stays visible
+
+
+def test_time_response_units_and_rtoc_switch():
+    sc = ck.Scenario(trials=6)
+    fig = ck.simulate("rtoc", sc, trajectories=True).plot()
+    axes = fig.axes
+    assert [ax.get_ylabel() for ax in axes] == ["angle θ [rad]", "rate ω [rad/s]", "torque τ [N·m]"]
+    assert axes[-1].get_xlabel() == "time t [s]"
+    # |det T| = (tf - t)^4 / 12 < 1e-3  <=>  t > 1 - 0.012^(1/4) = 0.669 s (DESIGN.md)
+    switch = 1 - 0.012**0.25
+    for ax in axes:
+        marks = [ln for ln in ax.lines if ln.get_label().startswith("RTOC → open loop")]
+        assert len(marks) == 1 and marks[0].get_xdata()[0] == pytest.approx(switch, abs=1e-12)
+    assert len(fig.legends) == 1
+    pv = ck.simulate("pv", sc, trajectories=True).plot()
+    assert not any(ln.get_label().startswith("RTOC") for ax in pv.axes for ln in ax.lines)
+
+
+def test_other_figures_carry_units():
+    plan = ck.min_energy_plan(0, 0, 1, 0)
+    fig = plotting.plot_plan(plan)
+    assert [ax.get_ylabel() for ax in fig.axes] == ["θ* [rad]", "ω* [rad/s]", "τ* [N·m]"]
+    fig = plotting.plot_patch_tracking(ck.Scenario(trials=2))
+    assert all(any(u in ax.get_ylabel() for u in UNITS) for ax in fig.axes)
+    design = ck.design_pv(ck.SecondOrderSpec(damping_ratio=0.7, settling_time=0.6))
+    fig = plotting.plot_step_responses([design])
+    assert fig.axes[0].get_xlabel() == "time t [s]"
+
+
+def test_log_axis_does_not_span_round_off():
+    # a noise-free, spread-free run has a final-state std at round-off (~1e-17): the log axis stops at
+    # 1e-12 of the largest value instead of stretching over twenty decades
+    sweep = {
+        s: ck.compare(["pv"], ck.Scenario(trials=20, noise_std=s, inertia_spread=0.0)) for s in (0.0, 0.01)
+    }
+    fig = plotting.plot_sweep(sweep, "sensor noise σ [rad]")
+    ax = fig.axes[0]
+    largest = sweep[0.01].statistics["pv"].final_state_error.std
+    lo, hi = ax.get_ylim()
+    assert lo >= largest * 1e-13 and hi >= largest
+    assert ax.get_ylabel() == "std of final state error [rad]"
