@@ -21,6 +21,7 @@ from ctrlkit import _validation as v
 from ctrlkit._generated import min_energy as _gen
 
 __all__ = [
+    "MAX_RTOC_ERROR",
     "RTOC_SOLVERS",
     "MinEnergyPlan",
     "min_energy_plan",
@@ -289,6 +290,13 @@ def solve_rtoc(s: float, horizon: float, b: ArrayLike, solver: str = "pinv") -> 
     numpy.ndarray
         ``p`` with the shape of ``b``. The paper's RTOC absorbs the inertia into ``p``: the control is
         ``tau = I0 * (c1*s - c2)``.
+
+    Raises
+    ------
+    ValueError
+        For a matrix solver, when ``cond(T(s)) * eps`` exceeds :data:`MAX_RTOC_ERROR` (near the end, where
+        ``det T = -(horizon - s)**4/12`` vanishes): its answer would be finite and wrong. The closed form
+        ("analytic") stays accurate up to the end (tested against an 80-digit solve).
 
     Examples
     --------
