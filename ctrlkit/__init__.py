@@ -35,6 +35,7 @@ from ctrlkit.optimal import (
     solve_rtoc,
 )
 from ctrlkit.plant import double_integrator, pv_loop
+from ctrlkit.rigid_body.optimal_slew import OptimalSlew, SlewConvergenceError, optimal_slew
 from ctrlkit.scenario import Scenario
 from ctrlkit.simulate import DivergenceWarning, SimulationResult, simulate
 from ctrlkit.specs import PVDesign, SecondOrderSpec, StepInfo, design_pv, pv_closed_loop, spec_from_gains
@@ -58,11 +59,13 @@ __all__ = [
     "MinEnergyPlan",
     "Moments",
     "OpenLoop",
+    "OptimalSlew",
     "PVDesign",
     "RTOCCLIPatch",
     "Scenario",
     "SecondOrderSpec",
     "SimulationResult",
+    "SlewConvergenceError",
     "StepInfo",
     "__version__",
     "compare",
@@ -74,6 +77,7 @@ __all__ = [
     "make_controller",
     "min_energy_plan",
     "nominal_response",
+    "optimal_slew",
     "paper",
     "plotting",
     "pv_closed_loop",

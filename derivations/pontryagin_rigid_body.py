@@ -1,0 +1,427 @@
+"""Minimum-energy slew of the three-axis rigid body by Pontryagin's principle, derived in SymPy.
+
+This script is the source of ``ctrlkit/_generated/rigid_body_slew.py``, the two-point boundary-value problem
+(TPBVP) that ``ctrlkit.rigid_body.optimal_slew`` hands to ``scipy.integrate.solve_bvp``. Read it top to bottom
+as the derivation; run it to regenerate the module:
+
+    python derivations/pontryagin_rigid_body.py           # derive, check and write the module
+    python derivations/pontryagin_rigid_body.py --check   # exit 1 if the committed module differs
+    python derivations/pontryagin_rigid_body.py --show    # also print each step's result
+
+The problem (../shared/RIGID_BODY.md): minimize J = 1/2 * integral(|tau|**2, t0..tf) subject to Euler's
+equations J*omega' = tau - omega x (J*omega) and the MRP kinematics sigma' = 1/4*B(sigma)*omega, with
+B(sigma) = (1 - sigma.sigma)*I + 2*[sigma x] + 2*sigma*sigma^T, from (sigma0, omega0) at t0 either to
+(sigmaf, omegaf) at tf (fixed end point) or with the terminal penalty w/2*(|sigma(tf) - sigmaf|**2 +
+|omega(tf) - omegaf|**2) (free end point). The steps carry the same names as the one-axis derivation
+(pontryagin_double_integrator.py), which the reduction check of step 6 imports.
+
+The inertia tensor enters through its six entries and, independently, the six entries of its inverse
+(``Jinv``): both are constants, so differentiating with respect to the state never needs J^-1 as an
+expression; the checks substitute J*Jinv = I where it matters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import sympy as sp
+
+ROOT = Path(__file__).resolve().parent.parent
+TARGET = ROOT / "ctrlkit" / "_generated" / "rigid_body_slew.py"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def cross_matrix(v: sp.Matrix) -> sp.Matrix:
+    """[v x], the matrix of the cross product v x (.)."""
+    return sp.Matrix([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def symmetric(name: str) -> sp.Matrix:
+    """A symmetric 3x3 matrix of real symbols name11, name12, ..., name33 (name21 is name12)."""
+    entries = {
+        (i, j): sp.Symbol(f"{name}{min(i, j) + 1}{max(i, j) + 1}", real=True)
+        for i in range(3)
+        for j in range(3)
+    }
+    return sp.Matrix(3, 3, lambda i, j: entries[(i, j)])
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Symbols. The state x = (sigma, omega): sigma the MRP of the body frame, omega its rate in body components.
+sigma = sp.Matrix(sp.symbols("sigma1:4", real=True))
+omega = sp.Matrix(sp.symbols("omega1:4", real=True))
+tau = sp.Matrix(sp.symbols("tau1:4", real=True))
+lam_sigma = sp.Matrix(sp.symbols("lambda_sigma1:4", real=True))
+lam_omega = sp.Matrix(sp.symbols("lambda_omega1:4", real=True))
+J = symmetric("J")
+Jinv = symmetric("Jinv")  # the inverse of J, an independent constant symbol (see the module docstring)
+x = sp.Matrix([*sigma, *omega])
+lam = sp.Matrix([*lam_sigma, *lam_omega])
+y = sp.Matrix([*x, *lam])  # the TPBVP's unknown: state and costate, 12 components
+I3 = sp.eye(3)
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 0. The plant of RIGID_BODY.md, and a check that its MRP kinematics agree with its DCM:
+# C(sigma) = I + (8[s x]^2 - 4(1 - s.s)[s x]) / (1 + s.s)^2 maps N to B, so C' = -[omega x] C.
+B = (1 - (sigma.T * sigma)[0]) * I3 + 2 * cross_matrix(sigma) + 2 * sigma * sigma.T
+sigma_dot = B * omega / 4
+omega_dot = Jinv * (tau - cross_matrix(omega) * J * omega)
+f = sp.Matrix([*sigma_dot, *omega_dot])
+_sx = cross_matrix(sigma)
+_ss = (sigma.T * sigma)[0]
+C = I3 + (8 * _sx * _sx - 4 * (1 - _ss) * _sx) / (1 + _ss) ** 2
+C_dot = sum((sp.diff(C, sigma[i]) * sigma_dot[i] for i in range(3)), sp.zeros(3, 3))
+assert all(sp.cancel(e) == 0 for e in C_dot + cross_matrix(omega) * C), "B(sigma) does not match C(sigma)"
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 1. The Hamiltonian H = F + lambda^T f with the running cost F = |tau|^2/2.
+F = (tau.T * tau)[0] / 2
+H = F + (lam.T * f)[0]
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 2. Stationarity dH/dtau = 0 and its solution tau(lambda). The Hessian d2H/dtau2 = I is positive
+# definite, so the stationary point is the minimum, and it is unique.
+assert sp.hessian(H, tau) == I3
+stationarity = sp.Matrix([sp.diff(H, u) for u in tau])
+solution = sp.solve(list(stationarity), list(tau), dict=True)
+assert len(solution) == 1
+tau_of_lambda = sp.Matrix([solution[0][u] for u in tau])
+assert sp.expand(tau_of_lambda + Jinv * lam_omega) == sp.zeros(3, 1)  # tau* = -J^-1 lambda_omega
+H_star = sp.expand(H.subs(dict(zip(tau, tau_of_lambda, strict=True))))  # H minimized over tau
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 3. The adjoint equations lambda' = -dH/dx, on tau = tau(lambda). (dH/dtau = 0 there, so differentiating
+# H before or after substituting tau(lambda) gives the same result; the assert checks it.)
+adjoint = sp.Matrix([-sp.diff(H, xi) for xi in x]).subs(dict(zip(tau, tau_of_lambda, strict=True)))
+assert sp.expand(adjoint + sp.Matrix([sp.diff(H_star, xi) for xi in x])) == sp.zeros(6, 1)
+state_equations = f.subs(dict(zip(tau, tau_of_lambda, strict=True)))
+# ... and the state equations are x' = dH*/dlambda: together a Hamiltonian system, so H* is constant along
+# every extremal (the problem is autonomous), a property the tests check on the numerical solution.
+assert sp.expand(state_equations - sp.Matrix([sp.diff(H_star, li) for li in lam])) == sp.zeros(6, 1)
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 4. The TPBVP: y = (x, lambda), y' = rhs(y), and its Jacobian d rhs / dy for solve_bvp.
+rhs = sp.Matrix([*state_equations, *adjoint])
+rhs_jacobian = rhs.jacobian(y)
+dH_dt = (sp.Matrix([H_star]).jacobian(y) * rhs)[0]
+assert sp.expand(dH_dt) == 0  # H* is a first integral, whatever J and Jinv
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 5. Boundary conditions. The initial state is given: x(t0) = x0. At tf, the transversality condition
+# of the endpoint Lagrangian E_bar = E + nu^T e is lambda(tf) = dE_bar/dx(tf).
+sigma0 = sp.Matrix(sp.symbols("sigma0_1:4", real=True))
+omega0 = sp.Matrix(sp.symbols("omega0_1:4", real=True))
+sigmaf = sp.Matrix(sp.symbols("sigmaf_1:4", real=True))
+omegaf = sp.Matrix(sp.symbols("omegaf_1:4", real=True))
+ya = sp.Matrix(sp.symbols("ya1:13", real=True))  # y(t0)
+yb = sp.Matrix(sp.symbols("yb1:13", real=True))  # y(tf)
+x0 = sp.Matrix([*sigma0, *omega0])
+xf = sp.Matrix([*sigmaf, *omegaf])
+initial_conditions = ya[:6, 0] - x0
+x_T, lam_T = yb[:6, 0], yb[6:, 0]
+
+# 5a. Fixed end point: E = 0, e = x(tf) - xf = 0. Transversality gives lambda(tf) = nu: six new unknowns for
+# six new equations, so it adds nothing; the end-point constraints close the system, and nu = lambda(tf).
+nu = sp.Matrix(sp.symbols("nu1:7", real=True))
+E_bar_fixed = (nu.T * (x_T - xf))[0]
+transversality_fixed = lam_T - sp.Matrix([sp.diff(E_bar_fixed, xi) for xi in x_T])
+assert transversality_fixed == lam_T - nu
+bc_fixed = sp.Matrix([*initial_conditions, *(x_T - xf)])
+
+# 5b. Free end point: E = w/2 |x(tf) - xf|^2 and no constraint; transversality lambda(tf) = w (x(tf) - xf)
+# closes the system. The residual is divided by w so that it stays of order one as w grows (the fixed end
+# point is its limit w -> oo: x(tf) - xf = lambda(tf)/w -> 0 for a bounded costate).
+w = sp.Symbol("w", positive=True)
+E_free = w / 2 * ((x_T - xf).T * (x_T - xf))[0]
+transversality_free = lam_T - sp.Matrix([sp.diff(E_free, xi) for xi in x_T])
+assert sp.expand(transversality_free - (lam_T - w * (x_T - xf))) == sp.zeros(6, 1)
+bc_free = sp.Matrix(
+    [*initial_conditions, *sp.expand(-transversality_free / w)]
+)  # (x(tf) - xf) - lambda(tf)/w
+assert sp.limit(bc_free[6], w, sp.oo) == bc_fixed[6]
+bc_fixed_jacobians = (bc_fixed.jacobian(ya), bc_fixed.jacobian(yb))
+bc_free_jacobians = (bc_free.jacobian(ya), bc_free.jacobian(yb))
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 6. Check: rotation about a principal axis reduces to the double integrator, with its c1..c4.
+# With J = diag(j1, j2, j3), sigma = (tan(theta/4), 0, 0) is a rotation by theta about axis 1 and, since
+# d(4 atan sigma1)/dt = omega1, theta' = omega1 exactly. Take theta(s), omega1(s) and the costates from the
+# one-axis solution for I = j1 with arbitrary c1..c4 (lambda_theta = c1, lambda_omega = -c1 s + c2); the
+# costate of sigma1 follows from lambda_theta by the chain rule, lambda_sigma1 = lambda_theta dtheta/dsigma1
+# = 4 lambda_theta / (1 + sigma1^2). Then all twelve TPBVP equations hold identically (the other components
+# stay zero: the axis is an invariant subspace), and the fixed-end-point conditions for sigma1 = tan(theta/4)
+# are the one-axis conditions, which the double integrator's c1..c4 solve.
+def _residual_along(path: dict, s: sp.Symbol, tan_of: dict) -> sp.Matrix:
+    """y'(s) - rhs(y(s)) for a path y(s) written with tan(phi(s)/4), as rational functions of u = tan(...)."""
+    y_path = sp.Matrix([path.get(yi, 0) for yi in y])
+    residual = y_path.diff(s) - rhs.subs(dict(zip(y, y_path, strict=True)))
+    return residual.subs(tan_of)
+
+
+def check_principal_axis() -> None:
+    import pontryagin_double_integrator as di
+
+    j1, j2, j3, u = sp.symbols("j1 j2 j3 u", positive=True)
+    s = di.s
+    theta_s = di.theta_star.subs(di.I, j1)
+    omega_s = di.omega_star.subs(di.I, j1)
+    lambda_theta, lambda_omega = di.c1, -di.c1 * s + di.c2
+    sigma1 = sp.tan(theta_s / 4)
+    path = {
+        sigma[0]: sigma1,
+        omega[0]: omega_s,
+        lam_sigma[0]: 4 * lambda_theta / (1 + sigma1**2),
+        lam_omega[0]: lambda_omega,
+    }
+    inertia = {J[i, k]: (sp.diag(j1, j2, j3)[i, k]) for i in range(3) for k in range(3)}
+    inertia |= {Jinv[i, k]: (sp.diag(1 / j1, 1 / j2, 1 / j3)[i, k]) for i in range(3) for k in range(3)}
+    residual = _residual_along(path, s, {}).subs(inertia)
+    residual = residual.subs(sp.tan(theta_s / 4), u)
+    assert all(sp.cancel(e) == 0 for e in residual), "the principal-axis path is not an extremal"
+    # the torque is the one-axis torque, and so is the cost
+    tau_axis = tau_of_lambda.subs({lam_omega[0]: lambda_omega, lam_omega[1]: 0, lam_omega[2]: 0}).subs(
+        inertia
+    )
+    assert sp.simplify(tau_axis[0] - di.tau_star.subs(di.I, j1)) == 0 and tau_axis[1:, 0] == sp.zeros(2, 1)
+    # boundary conditions: sigma1 = tan(theta/4) at both ends, omega1 given, the rest zero
+    fixed = {k: v.subs(di.I, j1) for k, v in di.fixed_c.items()}
+    ends = {
+        "start": (sigma1.subs(s, 0), omega_s.subs(s, 0)),
+        "end": (sigma1.subs(s, di.T), omega_s.subs(s, di.T)),
+    }
+    targets = {"start": (di.theta0, di.omega0), "end": (di.thetaf, di.omegaf)}
+    for end, (sig, om) in ends.items():
+        theta_target, omega_target = targets[end]
+        assert sp.simplify(sig.subs(fixed) - sp.tan(theta_target / 4)) == 0, end
+        assert sp.simplify(om.subs(fixed) - omega_target) == 0, end
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Step 7. Check: for a spherical inertia J = j I the eigenaxis plan of RIGID_BODY.md satisfies the conditions
+# exactly. Rest to rest from sigma0 = 0 by Phi about any unit axis e (parametrized rationally by a, b so that
+# |e| = 1 holds identically): phi(s) = Phi (3 s^2/T^2 - 2 s^3/T^3), sigma = tan(phi/4) e, omega = phi' e,
+# tau = j phi'' e. Its costates in closed form: lambda_omega = -j tau = -j^2 phi'' e (step 2) and
+# lambda_sigma = 4 j^2 phi''' / (1 + tan^2(phi/4)) e = 4 j^2 phi''' cos^2(phi/4) e (the one-axis
+# lambda_theta = -lambda_omega' = j^2 phi''', carried to sigma by the chain rule as in step 6).
+def check_spherical_eigenaxis() -> None:
+    a, b, j, u = sp.symbols("a b j u", real=True)
+    s, T, Phi = sp.symbols("s T Phi", positive=True)
+    e = sp.Matrix([2 * a, 2 * b, 1 - a**2 - b**2]) / (1 + a**2 + b**2)
+    assert sp.simplify((e.T * e)[0]) == 1
+    phi = Phi * (3 * s**2 / T**2 - 2 * s**3 / T**3)
+    tan_phi = sp.tan(phi / 4)
+    lambda_theta = j**2 * sp.diff(phi, s, 3)
+    path = {}
+    for i in range(3):
+        path[sigma[i]] = tan_phi * e[i]
+        path[omega[i]] = sp.diff(phi, s) * e[i]
+        path[lam_sigma[i]] = 4 * lambda_theta / (1 + tan_phi**2) * e[i]
+        path[lam_omega[i]] = -(j**2) * sp.diff(phi, s, 2) * e[i]
+    inertia = {J[i, k]: j * I3[i, k] for i in range(3) for k in range(3)}
+    inertia |= {Jinv[i, k]: I3[i, k] / j for i in range(3) for k in range(3)}
+    residual = _residual_along(path, s, {}).subs(inertia).subs(tan_phi, u)
+    assert all(sp.cancel(e_) == 0 for e_ in residual), "the eigenaxis plan is not an extremal for J = j I"
+    # boundary conditions: from 0 at rest to tan(Phi/4) e at rest
+    y_path = sp.Matrix([path[yi] for yi in y])
+    assert y_path[:6, 0].subs(s, 0) == sp.zeros(6, 1)
+    assert sp.simplify(y_path[:3, 0].subs(s, T) - sp.tan(Phi / 4) * e) == sp.zeros(3, 1)
+    assert y_path[3:6, 0].subs(s, T) == sp.zeros(3, 1)
+    # its torque is the plan's, j e phi'' (the transport term (e phi') x J (e phi') vanishes for J = j I)
+    tau_plan = tau_of_lambda.subs(dict(zip(lam_omega, y_path[9:, 0], strict=True))).subs(inertia)
+    assert sp.simplify(tau_plan - j * sp.diff(phi, s, 2) * e) == sp.zeros(3, 1)
+
+
+check_principal_axis()
+check_spherical_eigenaxis()
+CHECKS = (
+    "kinematics B(sigma) vs C(sigma)",
+    "principal axis -> double integrator",
+    "spherical -> eigenaxis plan",
+)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Code generation: numpy arithmetic that broadcasts over the mesh (solve_bvp passes y of shape (12, m)).
+_Y_NAMES = [str(v) for v in y]
+_J_UNPACK = [
+    "    J11, J12, J13 = J[0][0], J[0][1], J[0][2]",
+    "    J22, J23, J33 = J[1][1], J[1][2], J[2][2]",
+]
+_JINV_UNPACK = [
+    "    Jinv11, Jinv12, Jinv13 = Jinv[0][0], Jinv[0][1], Jinv[0][2]",
+    "    Jinv22, Jinv23, Jinv33 = Jinv[1][1], Jinv[1][2], Jinv[2][2]",
+]
+
+
+def _body(outputs: list[sp.Expr], target: str, index: list[str]) -> list[str]:
+    """cse-reduced assignments, then out[index] = expr for each non-zero output."""
+    nonzero = [(ix, o) for ix, o in zip(index, outputs, strict=True) if o != 0]
+    replacements, reduced = sp.cse(
+        [o for _, o in nonzero], symbols=sp.numbered_symbols("x"), optimizations="basic"
+    )
+    lines = [f"    {sym} = {sp.pycode(expr)}" for sym, expr in replacements]
+    lines += [
+        f"    {target}[{ix}] = {sp.pycode(expr)}" for (ix, _), expr in zip(nonzero, reduced, strict=True)
+    ]
+    return lines
+
+
+def _y_function(name: str, outputs: sp.Matrix, doc: str, uses_J: bool = True) -> str:
+    """A function of (y, J, Jinv) that returns an array of outputs.shape + y's mesh shape."""
+    rows, cols = outputs.shape
+    shape = (rows,) if cols == 1 else (rows, cols)
+    index = (
+        [f"{i}" for i in range(rows)]
+        if cols == 1
+        else [f"{i}, {k}" for i in range(rows) for k in range(cols)]
+    )
+    args = "y, J, Jinv" if uses_J else "y, Jinv"
+    lines = [f"def {name}({args}):", f'    """{doc}"""', f"    {', '.join(_Y_NAMES)} = y"]
+    lines += (_J_UNPACK if uses_J else []) + _JINV_UNPACK
+    lines.append(
+        f"    out = numpy.zeros({shape} + numpy.shape(sigma1), dtype=numpy.result_type(sigma1, float))"
+    )
+    lines += _body(list(outputs), "out", index)
+    lines.append("    return out")
+    return "\n".join(lines)
+
+
+def _bc_function(name: str, residual: sp.Matrix, args: list[str], doc: str, rename: dict) -> str:
+    """A boundary-condition function of (ya, yb, ...) returning its 12 residuals."""
+    lines = [f"def {name}({', '.join(['ya', 'yb', *args])}):", f'    """{doc}"""']
+    lines.append(f"    {', '.join(str(v) for v in ya)} = ya")
+    lines.append(f"    {', '.join(str(v) for v in yb)} = yb")
+    for vec in ("sigma0", "omega0", "sigmaf", "omegaf"):
+        lines.append(f"    {vec}_1, {vec}_2, {vec}_3 = {rename.get(vec, vec)}")
+    lines.append("    out = numpy.zeros(12, dtype=numpy.result_type(ya1, yb1, float))")
+    lines += _body(list(residual), "out", [str(i) for i in range(12)])
+    lines.append("    return out")
+    return "\n".join(lines)
+
+
+def _bc_jacobian_function(name: str, jacobians: tuple, args: list[str], doc: str) -> str:
+    lines = [f"def {name}({', '.join(args)}):", f'    """{doc}"""']
+    lines.append("    dya, dyb = numpy.zeros((12, 12)), numpy.zeros((12, 12))")
+    for target, jac in zip(("dya", "dyb"), jacobians, strict=True):
+        lines += [
+            f"    {target}[{i}, {k}] = {sp.pycode(jac[i, k])}"
+            for i in range(12)
+            for k in range(12)
+            if jac[i, k] != 0
+        ]
+    lines.append("    return dya, dyb")
+    return "\n".join(lines)
+
+
+def generate() -> str:
+    """The text of ctrlkit/_generated/rigid_body_slew.py."""
+    functions = [
+        _y_function(
+            "torque",
+            tau_of_lambda,
+            "tau*(lambda) = -Jinv lambda_omega, shape (3, ...) (step 2).",
+            uses_J=False,
+        ),
+        _y_function(
+            "hamiltonian",
+            sp.Matrix([H.subs(dict(zip(tau, tau_of_lambda, strict=True)))]),
+            "H* = min over tau of H, shape (1, ...): constant along every extremal (step 3).",
+        ),
+        _y_function(
+            "tpbvp_rhs",
+            rhs,
+            "y' = (sigma', omega', lambda_sigma', lambda_omega') for y of shape (12, ...) (step 4).",
+        ),
+        _y_function(
+            "tpbvp_jacobian",
+            rhs_jacobian,
+            "d y'/d y, shape (12, 12, ...) (step 4).",
+        ),
+        _bc_function(
+            "bc_fixed",
+            bc_fixed,
+            ["sigma0", "omega0", "sigmaf", "omegaf"],
+            "(x(t0) - x0, x(tf) - xf), shape (12,) (step 5a).",
+            {},
+        ),
+        _bc_function(
+            "bc_free",
+            bc_free.subs(w, sp.Symbol("weight")),
+            ["sigma0", "omega0", "sigma_target", "omega_target", "weight"],
+            "(x(t0) - x0, x(tf) - x_target - lambda(tf)/weight), shape (12,) (step 5b).",
+            {"sigmaf": "sigma_target", "omegaf": "omega_target"},
+        ),
+        _bc_jacobian_function(
+            "bc_fixed_jacobian",
+            bc_fixed_jacobians,
+            [],
+            "(d bc_fixed / d ya, d bc_fixed / d yb), each (12, 12) (step 5a).",
+        ),
+        _bc_jacobian_function(
+            "bc_free_jacobian",
+            tuple(jac.subs(w, sp.Symbol("weight")) for jac in bc_free_jacobians),
+            ["weight"],
+            "(d bc_free / d ya, d bc_free / d yb), each (12, 12) (step 5b).",
+        ),
+    ]
+    header = (
+        '"""Generated by derivations/pontryagin_rigid_body.py -- do not edit by hand.\n\n'
+        "Minimum-energy slew of the rigid body J*omega' = tau - omega x J*omega, sigma' = B(sigma)*omega/4\n"
+        "by Pontryagin's principle: the optimal torque in terms of the costates, the Hamiltonian, the\n"
+        "two-point boundary-value problem's right-hand side and Jacobian, and its boundary conditions\n"
+        "(fixed end point, or the terminal penalty weight/2*|x(tf) - x_target|^2).\n"
+        "y = (sigma, omega, lambda_sigma, lambda_omega); J and Jinv are the inertia and its inverse (3x3,\n"
+        "symmetric). Regenerate with `python derivations/pontryagin_rigid_body.py`; check with `--check`.\n"
+        "Every function broadcasts over the trailing (mesh) axis of y.\n"
+        '"""\n\n'
+        "# ruff: noqa\n\n"
+        "import numpy\n"
+    )
+    return header + "\n\n" + "\n\n\n".join(functions) + "\n"
+
+
+def show() -> None:
+    """Print each step's result, for a reader following the derivation."""
+    steps = [
+        ("B(sigma)", B),
+        ("Hamiltonian H", H),
+        ("tau* from dH/dtau = 0", tau_of_lambda),
+        ("adjoint lambda_sigma' = -dH/dsigma", adjoint[:3, 0]),
+        ("adjoint lambda_omega' = -dH/domega", adjoint[3:, 0]),
+        ("fixed end point: boundary residual", bc_fixed),
+        ("free end point: boundary residual", bc_free),
+    ]
+    for title, expr in steps:
+        print(f"{title}:")
+        sp.pprint(expr, use_unicode=True)
+        print()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="exit 1 if the committed module differs")
+    parser.add_argument("--show", action="store_true", help="print each step of the derivation")
+    args = parser.parse_args(argv)
+    if args.show:
+        show()
+    for name in CHECKS:  # reaching this line means every assert above held
+        print(f"check passed: {name}")
+    text = generate()
+    if args.check:
+        current = TARGET.read_text(encoding="utf-8") if TARGET.exists() else ""
+        if current != text:
+            print(f"{TARGET.relative_to(ROOT)} is out of date: rerun this script", file=sys.stderr)
+            return 1
+        print(f"{TARGET.relative_to(ROOT)} is up to date")
+        return 0
+    TARGET.parent.mkdir(parents=True, exist_ok=True)
+    TARGET.write_text(text, encoding="utf-8")
+    print(f"wrote {TARGET.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
