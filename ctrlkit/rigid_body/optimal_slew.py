@@ -331,37 +331,47 @@ def optimal_slew(
 
         bc_jacobians = _gen.bc_free_jacobian(weight)
 
-    solution = solve_bvp(
-        lambda _t, y: _gen.tpbvp_rhs(y, J, Jinv),
-        bc,
-        t,
-        guess,
-        fun_jac=lambda _t, y: _gen.tpbvp_jacobian(y, J, Jinv),
-        bc_jac=lambda _ya, _yb: bc_jacobians,
-        tol=tol,
-        max_nodes=max_nodes,
-    )
-    residual = float(np.max(solution.rms_residuals)) if solution.rms_residuals is not None else np.inf
-    if not solution.success:
-        raise SlewConvergenceError(
-            f"solve_bvp did not converge for the slew from attitude0={sigma0!r} to attitudef={sigmaf!r} in "
-            f"[{t0!r}, {tf!r}] (inertia={inertia!r}, rate0={omega0!r}, ratef={omegaf!r}, "
-            f"terminal_weight={weight!r}): {solution.message} (status {solution.status}, "
-            f"{solution.x.size} nodes, residual {residual:.3g} > tol={tol!r}); a larger max_nodes or tol, "
-            "or a longer horizon, may help",
-            status=int(solution.status),
-            nodes=int(solution.x.size),
-            residual=residual,
+    def solve(mesh: Array, y: Array, tolerance: float):
+        solution = solve_bvp(
+            lambda _t, y: _gen.tpbvp_rhs(y, J, Jinv),
+            bc,
+            mesh,
+            y,
+            fun_jac=lambda _t, y: _gen.tpbvp_jacobian(y, J, Jinv),
+            bc_jac=lambda _ya, _yb: bc_jacobians,
+            tol=tolerance,
+            max_nodes=max_nodes,
         )
-    sigma_path = np.sqrt(np.sum(solution.y[:3] ** 2, axis=0))
-    if sigma_path.max() > 1.0 + 1e-9:
-        k = int(np.argmax(sigma_path))
-        raise ValueError(
-            f"the optimal path from attitude0={sigma0!r} to attitudef={sigmaf!r} passes "
-            f"{np.degrees(4 * np.arctan(sigma_path[k])):.1f} degrees from the target at t={solution.x[k]!r} "
-            f"(|sigma_BF| = {sigma_path[k]:.4f} > 1): it leaves the short MRP set, which optimal_slew does "
-            "not switch; split the slew into two, or lower rate0/ratef"
-        )
+        rms = solution.rms_residuals
+        residual = float(np.max(rms)) if rms is not None and np.size(rms) else float("inf")
+        if not solution.success:
+            raise SlewConvergenceError(
+                f"solve_bvp did not converge for the slew from attitude0={sigma0!r} to attitudef={sigmaf!r} "
+                f"in [{t0!r}, {tf!r}] (inertia={inertia!r}, rate0={omega0!r}, ratef={omegaf!r}, "
+                f"terminal_weight={weight!r}): {solution.message} (status {solution.status}, "
+                f"{solution.x.size} nodes, residual {residual:.3g} > tol={tolerance!r}); a larger max_nodes "
+                "or tol, or a longer horizon, may help",
+                status=int(solution.status),
+                nodes=int(solution.x.size),
+                residual=residual,
+            )
+        sigma_path = np.sqrt(np.sum(solution.y[:3] ** 2, axis=0))
+        if sigma_path.max() > 1.0 + 1e-9:
+            k = int(np.argmax(sigma_path))
+            raise ValueError(
+                f"the optimal path from attitude0={sigma0!r} to attitudef={sigmaf!r} passes "
+                f"{np.degrees(4 * np.arctan(sigma_path[k])):.1f} degrees from the target at "
+                f"t={float(solution.x[k])!r} (|sigma_BF| = {sigma_path[k]:.4f} > 1): it leaves the short MRP "
+                "set, which optimal_slew does not switch; split the slew into two, or lower rate0/ratef"
+            )
+        return solution, residual
+
+    # A coarse solve first: it finds the path cheaply (and refuses one that leaves the short set before the
+    # fine solve spends its nodes on large MRPs); the fine solve starts from its mesh.
+    coarse = max(tol, 1e-4)
+    solution, residual = solve(t, guess, coarse)
+    if tol < coarse:
+        solution, residual = solve(solution.x, solution.y, tol)
 
     a, b = solution.x[:-1], solution.x[1:]
     tq = (a + b)[:, None] / 2 + (b - a)[:, None] / 2 * _GAUSS_X
