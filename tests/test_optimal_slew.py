@@ -279,6 +279,9 @@ def test_result_is_a_plan(default_slew):
             assert getattr(default_slew, method)(t).shape == (*np.shape(t), 3)
         lam_sigma, lam_omega = default_slew.costates(t)
         assert lam_sigma.shape == lam_omega.shape == (*np.shape(t), 3)
+    plan = EigenaxisPlan(sigma0=(0, 0, 0), sigmaf=SIGMA_F, inertia=J0)
+    assert default_slew.angle == pytest.approx(plan.angle, rel=1e-12)  # the engine's divergence bound uses it
+    np.testing.assert_allclose(default_slew.axis, plan.axis, rtol=1e-12)
     np.testing.assert_allclose(default_slew.attitude(0.0), 0.0, atol=1e-12)
     np.testing.assert_allclose(default_slew.attitude(1.0), SIGMA_F, atol=1e-12)
     assert default_slew.residual < 1e-8 and default_slew.boundary_residual < 1e-12
@@ -330,3 +333,21 @@ def test_invalid_arguments(kwargs, match):
 def test_unknown_option_is_a_type_error():
     with pytest.raises(TypeError, match="solver"):
         optimal_slew((0, 0, 0), SIGMA_F, solver="shooting")
+
+
+def test_the_rigid_body_controllers_fly_it():
+    # the drop-in for RigidBodyScenario(plan="optimal"): the engine's open_loop and cli_patch take the result
+    # as their plan; with J = J0 and no noise they land on the target to RK4 accuracy (RIGID_BODY.md: below
+    # 1e-6 at h = 0.005) and open_loop's cost is the slew's
+    from ctrlkit.rigid_body import METRICS, CLIPatch, OpenLoop, RigidBodyScenario, draw_blocks, integrate
+
+    sc = RigidBodyScenario(
+        trials=2, inertia_spread=0.0, attitude_noise_std=0.0, rate_noise_std=0.0, step=0.005
+    )
+    slew = optimal_slew(sc.attitude0, sc.attitudef, inertia=sc.inertia)
+    draws = draw_blocks(sc, [0])
+    for controller in (OpenLoop(slew), CLIPatch(sc.gains.K, sc.gains.P, sc.inertia, slew, True)):
+        finals = dict(zip(METRICS, integrate(controller, sc, draws).samples[0], strict=False))
+        assert finals["final_attitude_error"] < 1e-6 and finals["final_rate_error"] < 1e-6
+        if controller.name == "open_loop":
+            assert finals["cost"] == pytest.approx(slew.cost, rel=1e-8)

@@ -109,6 +109,19 @@ class OptimalSlew:
         return self.tf - self.t0
 
     @property
+    def angle(self) -> float:
+        """The principal angle ``Phi`` in ``[0, pi]`` of the rotation from ``sigma0`` to ``sigmaf``."""
+        sigma_0F = self._solution.y[:3, 0]
+        return float(4.0 * np.arctan(np.linalg.norm(sigma_0F)))
+
+    @property
+    def axis(self) -> Array:
+        """The unit axis ``e`` of the rotation from ``sigma0`` to ``sigmaf`` (``(1, 0, 0)`` for none)."""
+        sigma_0F = self._solution.y[:3, 0]
+        n = float(np.linalg.norm(sigma_0F))
+        return -sigma_0F / n if n > 0 else np.array([1.0, 0.0, 0.0])
+
+    @property
     def mesh(self) -> Array:
         """The solver's final mesh (times), a read-only copy."""
         x = np.array(self._solution.x)
