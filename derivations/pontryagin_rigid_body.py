@@ -96,6 +96,30 @@ H_star = sp.expand(H.subs(dict(zip(tau, tau_of_lambda, strict=True))))  # H mini
 # H before or after substituting tau(lambda) gives the same result; the assert checks it.)
 adjoint = sp.Matrix([-sp.diff(H, xi) for xi in x]).subs(dict(zip(tau, tau_of_lambda, strict=True)))
 assert sp.expand(adjoint + sp.Matrix([sp.diff(H_star, xi) for xi in x])) == sp.zeros(6, 1)
+# In vector form (the assert checks it), with l = lambda_sigma and mu = J^-1 lambda_omega:
+#   lambda_sigma' = [(l . omega) sigma - (sigma . omega) l - (l . sigma) omega - omega x l] / 2
+#   lambda_omega' = -B^T l / 4 + ([J omega x] - J [omega x]) mu
+
+
+def _dot(a: sp.Matrix, b: sp.Matrix) -> sp.Expr:
+    return (a.T * b)[0]
+
+
+adjoint_vector_form = sp.Matrix(
+    [
+        *(
+            (
+                _dot(lam_sigma, omega) * sigma
+                - _dot(sigma, omega) * lam_sigma
+                - _dot(lam_sigma, sigma) * omega
+                - omega.cross(lam_sigma)
+            )
+            / 2
+        ),
+        *(-B.T * lam_sigma / 4 + (cross_matrix(J * omega) - J * cross_matrix(omega)) * Jinv * lam_omega),
+    ]
+)
+assert sp.expand(adjoint - adjoint_vector_form) == sp.zeros(6, 1)
 state_equations = f.subs(dict(zip(tau, tau_of_lambda, strict=True)))
 # ... and the state equations are x' = dH*/dlambda: together a Hamiltonian system, so H* is constant along
 # every extremal (the problem is autonomous), a property the tests check on the numerical solution.
@@ -140,7 +164,7 @@ assert sp.expand(transversality_free - (lam_T - w * (x_T - xf))) == sp.zeros(6, 
 bc_free = sp.Matrix(
     [*initial_conditions, *sp.expand(-transversality_free / w)]
 )  # (x(tf) - xf) - lambda(tf)/w
-assert sp.limit(bc_free[6], w, sp.oo) == bc_fixed[6]
+assert all(sp.limit(bc_free[i], w, sp.oo) == bc_fixed[i] for i in range(12))
 bc_fixed_jacobians = (bc_fixed.jacobian(ya), bc_fixed.jacobian(yb))
 bc_free_jacobians = (bc_free.jacobian(ya), bc_free.jacobian(yb))
 
@@ -384,13 +408,23 @@ def generate() -> str:
 
 
 def show() -> None:
-    """Print each step's result, for a reader following the derivation."""
+    """Print each step's result, for a reader following the derivation (for a diagonal J, to stay legible)."""
+    j = sp.symbols("J1:4", positive=True)
+    diagonal = {J[i, k]: (j[i] if i == k else 0) for i in range(3) for k in range(3)}
+    diagonal |= {Jinv[i, k]: (1 / j[i] if i == k else 0) for i in range(3) for k in range(3)}
+    print("H = |tau|^2/2 + lambda_sigma^T B(sigma) omega/4 + lambda_omega^T J^-1 (tau - omega x J omega)")
+    print("tau* = -J^-1 lambda_omega; with l = lambda_sigma and mu = J^-1 lambda_omega:")
+    print("lambda_sigma' = [(l . omega) sigma - (sigma . omega) l - (l . sigma) omega - omega x l] / 2")
+    print("lambda_omega' = -B(sigma)^T l / 4 + ([J omega x] - J [omega x]) mu\n")
     steps = [
         ("B(sigma)", B),
-        ("Hamiltonian H", H),
-        ("tau* from dH/dtau = 0", tau_of_lambda),
-        ("adjoint lambda_sigma' = -dH/dsigma", adjoint[:3, 0]),
-        ("adjoint lambda_omega' = -dH/domega", adjoint[3:, 0]),
+        ("tau* from dH/dtau = 0 (general J)", tau_of_lambda),
+        ("state equations on tau*, J = diag(J1, J2, J3)", sp.simplify(state_equations.subs(diagonal))),
+        ("adjoint lambda_sigma' = -dH/dsigma", sp.factor(adjoint[:3, 0])),
+        (
+            "adjoint lambda_omega' = -dH/domega, J = diag(J1, J2, J3)",
+            sp.simplify(adjoint[3:, 0].subs(diagonal)),
+        ),
         ("fixed end point: boundary residual", bc_fixed),
         ("free end point: boundary residual", bc_free),
     ]
