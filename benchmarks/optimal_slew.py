@@ -1,6 +1,6 @@
 """The rigid body's true minimum-energy slew: its speed, python-control's direct method, the eigenaxis waste.
 
-    python benchmarks/optimal_slew.py [--json PATH] [--quick]
+    python benchmarks/optimal_slew.py [--json PATH] [--plot PATH] [--quick]
 
 1. one ``ctrlkit.optimal_slew`` solve of RIGID_BODY.md's default slew (J0 = diag(1, 1.5, 2), 1 rad about
    (1, 1, 1)/sqrt(3) in 1 s, rest to rest), warm, best of 5 (target <= 1 s);
@@ -10,6 +10,7 @@
 3. the energy the eigenaxis plan (with its transport-theorem torque) wastes against the optimum: for the
    default slew, and for a sweep of asymmetry J(a) = diag(1, 1 + a/2, 1 + a) (a = 1 is J0) at 1 and 2 rad.
 
+``--plot PATH`` also draws the default slew's two torque histories side by side and its costates.
 ``run(quick)`` returns the numbers as a dict, for benchmarks/run.py.
 """
 
@@ -141,13 +142,41 @@ def report(out: dict) -> str:
     return "\n".join(lines)
 
 
+def plot(path: Path) -> None:
+    """The default slew: eigenaxis and optimal torques side by side, and the optimal slew's costates."""
+    import matplotlib.pyplot as plt
+
+    slew = optimal_slew((0, 0, 0), SIGMA_F, inertia=J0)
+    plan = EigenaxisPlan(sigma0=(0, 0, 0), sigmaf=SIGMA_F, inertia=J0)
+    t = np.linspace(0.0, 1.0, 201)
+    lam_sigma, lam_omega = slew.costates(t)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), sharex=True, constrained_layout=True)
+    for i, color in enumerate(("C0", "C1", "C2")):
+        axes[0].plot(t, plan.torque(t)[:, i], color=color, ls="--", label=f"eigenaxis $\\tau_{i + 1}$")
+        axes[0].plot(t, slew.torque(t)[:, i], color=color, label=f"optimal $\\tau_{i + 1}$")
+        axes[1].plot(t, lam_sigma[:, i], color=color, label=f"$\\lambda_{{\\sigma,{i + 1}}}$")
+        axes[2].plot(t, lam_omega[:, i], color=color, label=f"$\\lambda_{{\\omega,{i + 1}}}$")
+    axes[0].set_title(f"torque (N m): J = {plan.cost:.3f} vs {slew.cost:.3f}")
+    axes[1].set_title("costate of $\\sigma_{BF}$")
+    axes[2].set_title("costate of $\\omega$ ($\\tau = -J^{-1}\\lambda_\\omega$)")
+    for ax in axes:
+        ax.set_xlabel("t (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, help="also write the numbers to this JSON file")
+    parser.add_argument("--plot", type=Path, help="draw the torques and costates of the default slew here")
     parser.add_argument("--quick", action="store_true", help="solve_ocp at 10 intervals only")
     args = parser.parse_args(argv)
     out = run(quick=args.quick)
     print(report(out))
+    if args.plot:
+        plot(args.plot)
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return 0
