@@ -351,3 +351,13 @@ def test_the_rigid_body_controllers_fly_it():
         assert finals["final_attitude_error"] < 1e-6 and finals["final_rate_error"] < 1e-6
         if controller.name == "open_loop":
             assert finals["cost"] == pytest.approx(slew.cost, rel=1e-8)
+
+
+def test_start_time_only_shifts_the_slew(default_slew):
+    # the problem is autonomous: the same slew over [5, 6] is the default one shifted by 5 s
+    shifted = optimal_slew((0, 0, 0), SIGMA_F, inertia=J0, t0=5.0, tf=6.0)
+    assert shifted.cost == pytest.approx(default_slew.cost, rel=1e-9)
+    t = np.linspace(0.0, 1.0, 7)
+    np.testing.assert_allclose(shifted.torque(t + 5.0), default_slew.torque(t), atol=1e-7)
+    with pytest.raises(ValueError, match="t must lie in"):
+        shifted.attitude(0.0)
