@@ -83,6 +83,19 @@ class OptimalSlew:
         The largest boundary-condition residual at the solution.
     nodes : int
         The number of mesh nodes of the solution.
+
+    Examples
+    --------
+    About a principal axis the slew is the one-axis plan: 1 rad about z (``J_zz = 2``) in 1 s costs
+    ``6 J_zz^2 = 24``, and the costates are those of the double integrator carried to MRPs:
+
+    >>> import numpy as np
+    >>> slew = optimal_slew((0, 0, 0), (0, 0, np.tan(0.25)), inertia=(1.0, 1.5, 2.0))
+    >>> round(slew.cost, 6), round(slew.angle, 12)
+    (24.0, 1.0)
+    >>> lam_sigma, lam_omega = slew.costates([0.0, 0.5, 1.0])
+    >>> np.round(-lam_omega[:, 2] / 2, 6)  # tau_z = 2 phi'' = 12 - 24 t
+    array([ 12.,   0., -12.])
     """
 
     sigma0: tuple[float, float, float]
