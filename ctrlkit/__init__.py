@@ -36,6 +36,7 @@ from ctrlkit.optimal import (
 )
 from ctrlkit.plant import double_integrator, pv_loop
 from ctrlkit.rigid_body import EigenaxisPlan, RigidBodyScenario
+from ctrlkit.rigid_body.optimal_slew import OptimalSlew, SlewConvergenceError, optimal_slew
 from ctrlkit.scenario import Scenario
 from ctrlkit.simulate import DivergenceWarning, SimulationResult, simulate
 from ctrlkit.specs import PVDesign, SecondOrderSpec, StepInfo, design_pv, pv_closed_loop, spec_from_gains
@@ -71,12 +72,14 @@ __all__ = [
     "MinEnergyPlan",
     "Moments",
     "OpenLoop",
+    "OptimalSlew",
     "PVDesign",
     "RTOCCLIPatch",
     "RigidBodyScenario",
     "Scenario",
     "SecondOrderSpec",
     "SimulationResult",
+    "SlewConvergenceError",
     "StepInfo",
     "__version__",
     "compare",
@@ -88,6 +91,7 @@ __all__ = [
     "make_controller",
     "min_energy_plan",
     "nominal_response",
+    "optimal_slew",
     "paper",
     "plotting",
     "pv_closed_loop",
