@@ -5,6 +5,7 @@ underscore is private.
 """
 
 from ctrlkit import paper, plotting
+from ctrlkit._plant import DoubleIntegratorPlant, Plant, plant_for
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
     ALL_METHODS,
@@ -25,7 +26,7 @@ from ctrlkit.filters import (
     double_integrator_filter,
     nominal_response,
 )
-from ctrlkit.montecarlo import ComparisonResult, compare, compare_rtoc_solvers, sweep
+from ctrlkit.montecarlo import ComparisonResult, WorkerError, compare, compare_rtoc_solvers, sweep
 from ctrlkit.optimal import (
     RTOC_SOLVERS,
     MinEnergyPlan,
@@ -36,7 +37,7 @@ from ctrlkit.optimal import (
 )
 from ctrlkit.plant import double_integrator, pv_loop
 from ctrlkit.scenario import Scenario
-from ctrlkit.simulate import DivergenceWarning, SimulationResult, simulate
+from ctrlkit.simulate import DivergenceWarning, SimulationResult, replay, simulate
 from ctrlkit.specs import PVDesign, SecondOrderSpec, StepInfo, design_pv, pv_closed_loop, spec_from_gains
 
 __version__ = "0.1.0"
@@ -54,16 +55,19 @@ __all__ = [
     "DIPatch",
     "DIPatchTuned",
     "DivergenceWarning",
+    "DoubleIntegratorPlant",
     "MethodStatistics",
     "MinEnergyPlan",
     "Moments",
     "OpenLoop",
     "PVDesign",
+    "Plant",
     "RTOCCLIPatch",
     "Scenario",
     "SecondOrderSpec",
     "SimulationResult",
     "StepInfo",
+    "WorkerError",
     "__version__",
     "compare",
     "compare_rtoc_solvers",
@@ -75,9 +79,11 @@ __all__ = [
     "min_energy_plan",
     "nominal_response",
     "paper",
+    "plant_for",
     "plotting",
     "pv_closed_loop",
     "pv_loop",
+    "replay",
     "rtoc_determinant",
     "rtoc_matrix",
     "simulate",

@@ -1,4 +1,5 @@
-"""The fixed-step RK4 batch engine and the random draws it runs on.
+"""The plant-agnostic Monte Carlo pieces (random-number blocks, chunks, :class:`Run`) and the one-axis
+fixed-step RK4 batch engine with its draws.
 
 Semantics (DESIGN.md, the contract that makes the numbers comparable with the paper's Simulink runs):
 
@@ -20,7 +21,7 @@ never on how blocks are grouped into chunks or spread over workers.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,10 +59,34 @@ class Draws:
     noise: Array | None  # None when noise_std == 0
 
 
-def _generator(scenario: Scenario, block: int) -> np.random.Generator:
+def block_generator(seed: int, block: int) -> np.random.Generator:
+    """The random stream of random-number block ``block``: ``SFC64(SeedSequence(seed, spawn_key=(block,)))``.
+
+    Every plant draws a block's trials from it, first the per-trial dispersions, then the sensor noise step
+    by step. New random inputs come from child streams ``SeedSequence(seed, spawn_key=(block, k))``, k >= 1.
+    """
     # SFC64 rather than numpy's default PCG64: the noise draw is about half of a large run, and SFC64 draws
     # normals about 20 % faster; it passes the same statistical test batteries (PractRand, BigCrush).
-    return np.random.Generator(np.random.SFC64(np.random.SeedSequence(scenario.seed, spawn_key=(block,))))
+    return np.random.Generator(np.random.SFC64(np.random.SeedSequence(seed, spawn_key=(block,))))
+
+
+@dataclass
+class Run:
+    """What integrating one controller over ``m`` trials produced, for any plant.
+
+    Attributes
+    ----------
+    samples : ndarray, shape (m, len(plant.metrics))
+        The per-trial figures of merit, columns in the plant's ``metrics`` order.
+    diverged : ndarray of bool, shape (m,)
+        Trials whose state left the manoeuvre's scale or stopped being finite.
+    trajectories : dict of str to ndarray, or None
+        Recorded signals, trials first: states ``(m, steps + 1, ...)``, inputs ``(m, steps, ...)``.
+    """
+
+    samples: Array
+    diverged: NDArray[np.bool_]
+    trajectories: dict[str, Array] | None = field(default=None)
 
 
 def draw_block(scenario: Scenario, block: int, size: int) -> Draws:
@@ -73,7 +98,7 @@ def draw_block(scenario: Scenario, block: int, size: int) -> Draws:
 
 def _fill(scenario: Scenario, block: int, draws: Draws, where: slice, scratch: Array | None) -> None:
     """Draw block ``block`` into ``draws[where]``: first its inertias, then its noise, step by step."""
-    rng = _generator(scenario, block)
+    rng = block_generator(scenario.seed, block)
     i0, spread = scenario.inertia, scenario.inertia_spread
     lo, hi = i0 * (1 - spread), i0 * (1 + spread)
     size = where.stop - where.start
@@ -110,21 +135,10 @@ def draw_blocks(scenario: Scenario, blocks: Sequence[int], reuse: Draws | None =
     return draws
 
 
-@dataclass
-class Run:
-    """What integrating one controller over a group of trials produced."""
-
-    final_state_error: Array
-    final_rate_error: Array
-    cost: Array
-    diverged: NDArray[np.bool_]
-    theta: Array | None = None  # (trials, steps + 1), only when trajectories are recorded
-    omega: Array | None = None
-    torque: Array | None = None  # (trials, steps): the torque at each step's start
-
-
 def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajectories: bool = False) -> Run:
-    """Integrate ``controller`` on the plant for every trial of ``draws``; see the module docstring.
+    """Integrate ``controller`` on the double integrator for every trial of ``draws``; see the module
+    docstring. The samples are (final state error, final rate error, cost); the trajectories ``theta``,
+    ``omega`` (m, steps + 1) and ``torque`` (m, steps), the torque at each step's start.
 
     The RK4 stages of the double integrator are written out: with ``theta' = omega`` the classic update
     ``theta + h/6 (omega + 2 omega_2 + 2 omega_3 + omega_4)`` is ``theta + h omega + h^2/6 (a1 + a2 + a3)``,
@@ -180,7 +194,6 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
                 th_rec[:, k + 1], om_rec[:, k + 1] = theta, omega
         diverged = ~(np.isfinite(theta) & np.isfinite(omega) & np.isfinite(cost))
         diverged |= np.abs(theta) > DIVERGENCE_LIMIT
-    run = Run(theta - scenario.thetaf, omega - scenario.omegaf, cost, diverged)
-    if trajectories:
-        run.theta, run.omega, run.torque = th_rec, om_rec, tau_rec
-    return run
+    samples = np.column_stack([theta - scenario.thetaf, omega - scenario.omegaf, cost])
+    recorded = {"theta": th_rec, "omega": om_rec, "torque": tau_rec} if trajectories else None
+    return Run(samples, diverged, recorded)

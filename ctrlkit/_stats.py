@@ -8,12 +8,13 @@ grouped into chunks or workers, and a run of 10^6 trials need not keep every tri
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-#: The figures of merit, in the paper's Table 3 order.
+#: The double integrator's figures of merit, in the paper's Table 3 order.
 METRICS = ("final_state_error", "final_rate_error", "cost")
 
 
@@ -94,33 +95,66 @@ class Moments:
 
 @dataclass(frozen=True)
 class MethodStatistics:
-    """The figures of merit of one method: final state error, final rate error and cost.
+    """The figures of merit of one method, for any plant: a mapping metric -> :class:`Moments`.
 
+    Each metric is also an attribute (``st.cost``, ``st.final_state_error``) and a key (``st["cost"]``);
+    ``metrics`` lists them in the plant's order (for the double integrator, the paper's Table 3 order).
     ``trials`` counts the trials the statistics are over; ``diverged`` the ones left out because their state
-    left every sensible bound (they are reported, never hidden).
+    left the manoeuvre's scale (they are reported, never hidden).
+
+    Examples
+    --------
+    >>> st = MethodStatistics("pv", 10, 0, {"cost": Moments(6.0, 0.5, 10)}, np.eye(1))
+    >>> st.cost.mean, st["cost"].std, st.metrics
+    (6.0, 0.5, ('cost',))
     """
 
     method: str
     trials: int
     diverged: int
-    final_state_error: Moments
-    final_rate_error: Moments
-    cost: Moments
-    covariance: NDArray[np.float64] = field(repr=False)  # (3, 3) over METRICS, ddof = 1
+    moments: Mapping[str, Moments]
+    covariance: NDArray[np.float64] = field(repr=False)  # (k, k) over metrics, ddof = 1
 
     @classmethod
-    def from_accumulator(cls, method: str, acc: Accumulator) -> MethodStatistics:
+    def from_accumulator(
+        cls, method: str, acc: Accumulator, metrics: Sequence[str] = METRICS
+    ) -> MethodStatistics:
         cov = acc.covariance
-        moments = [
-            Moments(float(acc.mean[i]) if acc.count else math.nan, float(math.sqrt(cov[i, i])), acc.count)
-            for i in range(len(METRICS))
-        ]
-        return cls(method, acc.count, acc.excluded, *moments, covariance=cov)
+        moments = {
+            name: Moments(
+                float(acc.mean[i]) if acc.count else math.nan, float(math.sqrt(cov[i, i])), acc.count
+            )
+            for i, name in enumerate(metrics)
+        }
+        return cls(method, acc.count, acc.excluded, moments, covariance=cov)
+
+    @property
+    def metrics(self) -> tuple[str, ...]:
+        """The figures of merit, in the plant's order."""
+        return tuple(self.moments)
 
     def __getitem__(self, metric: str) -> Moments:
-        if metric not in METRICS:
-            raise KeyError(f"unknown figure of merit {metric!r}; valid ones are {', '.join(METRICS)}")
-        return getattr(self, metric)
+        try:
+            return self.moments[metric]
+        except KeyError:
+            raise KeyError(
+                f"unknown figure of merit {metric!r}; valid ones are {', '.join(self.moments)}"
+            ) from None
 
-    def to_dict(self) -> dict[str, dict[str, float]]:
-        return {m: self[m].to_dict() for m in METRICS}
+    def __getattr__(self, name: str) -> Moments:
+        # only called when ordinary lookup fails: the metrics as attributes (st.cost); never for private
+        # names, so that copying and unpickling (which look up __setstate__ etc. first) are not disturbed
+        if not name.startswith("_"):
+            moments = self.__dict__.get("moments")
+            if moments is not None and name in moments:
+                return moments[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __call__(self) -> MethodStatistics:
+        # SimulationResult.statistics was a method before it became an attribute like
+        # ComparisonResult.statistics; `res.statistics()` keeps working
+        return self
+
+    def to_dict(self) -> dict[str, dict[str, float | None]]:
+        """``{metric: {"mean": ..., "std": ...}}`` in the plant's order."""
+        return {m: mo.to_dict() for m, mo in self.moments.items()}

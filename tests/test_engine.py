@@ -176,7 +176,7 @@ def test_rk4_global_error_falls_as_h4():
     for h in steps:
         sc = ck.Scenario(trials=2, step=h, noise_std=0.0, inertia_spread=0.0)
         run = _engine.integrate(ck.PV(kp, kv, 1.0), sc, _engine.Draws(np.full(2, inertia), None))
-        errors.append(np.abs([run.final_state_error[0] + 1 - exact[0], run.final_rate_error[0] - exact[1]]))
+        errors.append(np.abs([run.samples[0, 0] + 1 - exact[0], run.samples[0, 1] - exact[1]]))
     errors = np.array(errors)
     for component in range(2):
         order = np.polyfit(np.log(steps), np.log(errors[:, component]), 1)[0]
@@ -392,3 +392,66 @@ def test_runs_with_different_step_counts_in_one_process():
     again = ck.compare(["rtoc"], ck.Scenario(trials=300))
     assert coarse.to_json() == again.to_json()
     assert fine.scenario.steps == 1000
+
+
+# --- the plant abstraction -----------------------------------------------------------------------------
+
+
+def test_plant_for_finds_the_double_integrator_and_names_what_it_accepts():
+    plant = ck.plant_for(ck.Scenario())
+    assert isinstance(plant, ck.Plant) and plant.name == "double-integrator"
+    assert plant.metrics == ("final_state_error", "final_rate_error", "cost")
+    assert plant.methods == ck.METHODS and plant.all_methods == ck.ALL_METHODS
+    with pytest.raises(TypeError, match=r"scenario must be a Scenario.*got dict"):
+        ck.plant_for({"trials": 10})
+    with pytest.raises(TypeError, match="got int"):
+        ck.simulate("pv", 5)
+
+
+def test_plant_integrate_is_the_engine_and_its_draws_follow_the_block_streams():
+    sc = ck.Scenario(trials=1500, seed=4)
+    plant = ck.plant_for(sc)
+    draws = plant.draw_blocks(sc, range(2))
+    # block b draws its inertias first from SFC64(SeedSequence(seed, spawn_key=(b,))), the interface's rule
+    rng = np.random.Generator(np.random.SFC64(np.random.SeedSequence(4, spawn_key=(1,))))
+    lo, hi = 1.0 * (1 - 0.1), 1.0 * (1 + 0.1)  # Uniform(I0 (1 - s), I0 (1 + s)), DESIGN.md
+    np.testing.assert_array_equal(draws.inertia[1024:], lo + (hi - lo) * rng.random(1500 - 1024))
+    np.testing.assert_array_equal(plant.trial_parameters(draws)["inertia"], draws.inertia)
+    run = plant.integrate(plant.make_controller("pv", sc), sc, draws, trajectories=True)
+    assert run.samples.shape == (1500, 3) and run.diverged.shape == (1500,)
+    assert set(run.trajectories) == set(plant.signals) == {"theta", "omega", "torque"}
+    np.testing.assert_array_equal(run.samples[:, 0], run.trajectories["theta"][:, -1] - sc.thetaf)
+
+
+def test_statistics_is_an_attribute_on_both_results_keyed_and_by_name():
+    sc = ck.Scenario(trials=300)
+    sim = ck.simulate("pv", sc)
+    cmp = ck.compare(["pv"], sc, progress=False)
+    st = sim.statistics
+    assert isinstance(st, ck.MethodStatistics) and isinstance(cmp.statistics["pv"], ck.MethodStatistics)
+    assert st.to_dict() == cmp.statistics["pv"].to_dict()
+    assert st() is st  # the former method call still works
+    assert st.cost is st["cost"] is st.moments["cost"]
+    assert st.metrics == ck.plant_for(sc).metrics
+    with pytest.raises(KeyError, match="unknown figure of merit 'costs'; valid ones are final_state_error"):
+        st["costs"]
+    with pytest.raises(AttributeError, match="costs"):
+        _ = st.costs
+    # the per-trial columns by name, and Moments against numpy (ddof = 1)
+    assert sim.cost.mean() == pytest.approx(st.cost.mean, rel=1e-12)
+    assert sim.cost.std(ddof=1) == pytest.approx(st.cost.std, rel=1e-10)
+
+
+def test_repr_of_a_large_result_is_one_short_line():
+    sc = ck.Scenario(trials=5000)
+    for res in (ck.simulate("pv", sc, trajectories=True), ck.compare(ck.ALL_METHODS, sc, progress=False)):
+        text = repr(res)
+        assert "\n" not in text and len(text) <= 120, text
+        assert "5000 trials" in text
+    import copy
+    import pickle
+
+    sim = ck.simulate("pv", ck.Scenario(trials=20))
+    for clone in (pickle.loads(pickle.dumps(sim)), copy.deepcopy(sim)):
+        np.testing.assert_array_equal(clone.cost, sim.cost)
+        assert clone.statistics.to_dict() == sim.statistics.to_dict()

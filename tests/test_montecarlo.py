@@ -117,14 +117,14 @@ def _synthetic(table=paper.TABLE3, shift=None, cov=None):
     """A ComparisonResult whose statistics are the paper's numbers (or shifted), N = 1000."""
     stats = {}
     for method, cells in table.items():
-        moments = []
+        moments = {}
         for metric in METRICS:
             mean, std = (float(x) for x in cells[metric])
             if shift and shift[:2] == (method, metric):
                 mean += shift[2] * std / math.sqrt(1000)
-            moments.append(Moments(mean, std, 1000))
-        c = np.diag([m.std**2 for m in moments]) if cov is None else cov
-        stats[method] = MethodStatistics(method, 1000, 0, *moments, covariance=c)
+            moments[metric] = Moments(mean, std, 1000)
+        c = np.diag([m.std**2 for m in moments.values()]) if cov is None else cov
+        stats[method] = MethodStatistics(method, 1000, 0, moments, covariance=c)
     return ck.ComparisonResult(ck.Scenario(), stats)
 
 
