@@ -5,6 +5,7 @@ underscore is private.
 """
 
 from ctrlkit import paper, plotting
+from ctrlkit._executors import dask_executor
 from ctrlkit._plant import DoubleIntegratorPlant, Plant, plant_for
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
@@ -72,6 +73,7 @@ __all__ = [
     "compare",
     "compare_rtoc_solvers",
     "control_law_inversion_filter",
+    "dask_executor",
     "design_pv",
     "double_integrator",
     "double_integrator_filter",

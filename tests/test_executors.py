@@ -1,0 +1,265 @@
+"""compare and sweep on any concurrent.futures executor (issue 15): identical statistics however the tasks
+ran, one task per chunk, failures and Ctrl-C handled; the Dask executor when dask is installed."""
+
+import concurrent.futures
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import ctrlkit as ck
+
+# 3 chunks of 2 blocks (the last one partial): tasks of different sizes that finish in any order
+SC = ck.Scenario(trials=5500, seed=13)
+METHODS = ["pv", "rtoc", "cli_patch"]
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return ck.compare(METHODS, SC, workers=1, chunk_blocks=2, progress=False)
+
+
+@pytest.fixture(scope="module")
+def reference_sweep():
+    return ck.sweep("noise_std", [0.0, 0.02], METHODS, SC, workers=1, chunk_blocks=2, progress=False)
+
+
+def _same(a, b):
+    assert a.to_json() == b.to_json()
+    for m in a.methods:
+        np.testing.assert_array_equal(a.samples[m], b.samples[m])
+        np.testing.assert_array_equal(a.statistics[m].covariance, b.statistics[m].covariance)
+
+
+class _Shuffling(concurrent.futures.Executor):
+    """Runs tasks on threads, each after a seeded random delay: they complete in a scrambled order."""
+
+    def __init__(self, seed):
+        self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=8)
+        self._rng = np.random.default_rng(seed)
+        self.submitted = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        delay = float(self._rng.uniform(0, 0.05))
+        self.submitted += 1
+
+        def run():
+            time.sleep(delay)
+            return fn(*args, **kwargs)
+
+        return self._pool.submit(run)
+
+    def shutdown(self, wait=True, **kwargs):
+        self._pool.shutdown(wait=wait)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_any_completion_order_gives_the_same_bits(reference, reference_sweep, seed):
+    ex = _Shuffling(seed)
+    _same(ck.compare(METHODS, SC, executor=ex, chunk_blocks=2, progress=False), reference)
+    assert ex.submitted == 3  # one task per chunk of 2 blocks, never one per trial
+    runs = ck.sweep("noise_std", [0.0, 0.02], METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
+    for value, res in runs.items():
+        _same(res, reference_sweep[value])
+    ex.shutdown()
+
+
+def test_a_process_pool_executor_gives_the_same_bits(reference, reference_sweep):
+    with concurrent.futures.ProcessPoolExecutor(max_workers=2) as ex:
+        _same(ck.compare(METHODS, SC, executor=ex, chunk_blocks=2, progress=False), reference)
+        runs = ck.sweep("noise_std", [0.0, 0.02], METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
+    for value, res in runs.items():
+        _same(res, reference_sweep[value])
+    # and the sweep's results are compare's, value by value
+    _same(ck.compare(METHODS, SC.replace(noise_std=0.02), workers=1, chunk_blocks=2), runs[0.02])
+
+
+class _RecordingFuture(concurrent.futures.Future):
+    def __init__(self, log):
+        super().__init__()
+        self._log = log
+
+    def result(self, timeout=None):
+        self._log.append("result")
+        return super().result(timeout)
+
+
+class _Recording(concurrent.futures.Executor):
+    """Runs each task at once and logs when tasks are submitted and when their results are taken."""
+
+    def __init__(self):
+        self.log = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.log.append("submit")
+        fut = _RecordingFuture(self.log)
+        fut.set_result(fn(*args, **kwargs))
+        return fut
+
+
+def test_sweep_submits_every_task_before_taking_any_result_and_counts_all_trials(monkeypatch):
+    import tqdm
+
+    bars = []
+
+    class Bar(tqdm.tqdm):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.counted = 0
+            bars.append(self)
+
+        def update(self, n=1):
+            self.counted += n
+            return super().update(n)
+
+    monkeypatch.setattr(tqdm, "tqdm", Bar)
+    ex = _Recording()
+    values = [0.0, 0.01, 0.02]
+    ck.sweep("noise_std", values, ["pv"], SC, executor=ex, chunk_blocks=2, progress=False)
+    tasks = 3 * len(values)  # 3 chunks per value
+    assert ex.log[:tasks] == ["submit"] * tasks and ex.log[tasks:] == ["result"] * tasks
+    (bar,) = bars  # one bar for the whole sweep
+    assert bar.total == bar.counted == len(values) * SC.trials
+
+
+class _Failing(ck.Controller):
+    """Fails on the second block only (its trials see a different inertia draw than the first)."""
+
+    name = "failing"
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        return cls()
+
+    def torque(self, t, theta_hat, omega_hat, held):
+        if theta_hat.size < 1024:  # the last, partial block: chunk_blocks=1 makes it its own task
+            raise FloatingPointError("the controller blew up")
+        return np.zeros_like(theta_hat)
+
+
+def test_a_failing_worker_surfaces_naming_the_method_and_the_trials():
+    sc = ck.Scenario(trials=2100)
+    with (
+        concurrent.futures.ProcessPoolExecutor(max_workers=2) as ex,
+        pytest.raises(
+            ck.WorkerError, match=r"method 'bad' failed on trials 2048\.\.2099 .*FloatingPointError"
+        ),
+    ):
+        ck.compare({"pv": "pv", "bad": _Failing()}, sc, executor=ex, chunk_blocks=1, progress=False)
+    with pytest.raises(ck.WorkerError, match=r"method 'bad' failed on trials 2048\.\.2099"):
+        ck.compare({"bad": _Failing()}, sc, workers=2, chunk_blocks=1, progress=False)
+    # inline (one local worker) the original exception comes through unchanged
+    with pytest.raises(FloatingPointError, match="blew up"):
+        ck.compare({"bad": _Failing()}, sc, workers=1, chunk_blocks=1, progress=False)
+
+
+def test_workers_and_executor_exclude_each_other():
+    with pytest.raises(ValueError, match=r"workers .* or executor, not both"):
+        ck.compare(["pv"], SC, workers=2, executor=_Recording())
+
+
+def _interrupt_after(seconds):
+    """Send this process SIGINT from a timer; returns a list that receives the time it was sent."""
+    sent = []
+
+    def fire():
+        sent.append(time.monotonic())
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Timer(seconds, fire).start()
+    return sent
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_ctrl_c_ends_the_local_pool_within_half_a_second():
+    # issue 11: the process and its workers gone within 0.5 s of the interrupt (was about 3 s)
+    sc = ck.Scenario(trials=400_000)
+    sent = _interrupt_after(1.5)
+    with pytest.raises(KeyboardInterrupt):
+        ck.compare(["rtoc_cli_patch"], sc, workers=2, chunk_blocks=64, progress=False)
+    caught = time.monotonic()
+    assert sent, "the run ended before the interrupt"
+    while multiprocessing.active_children() and time.monotonic() - sent[0] < 5:
+        time.sleep(0.01)
+    gone = time.monotonic()
+    assert not multiprocessing.active_children()
+    assert gone - sent[0] < 0.5, (
+        f"workers gone {gone - sent[0]:.2f} s after Ctrl-C (caught at {caught - sent[0]:.2f} s)"
+    )
+
+
+def test_import_ctrlkit_does_not_import_dask():
+    code = "import sys, ctrlkit; print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_dask_executor_without_dask_is_one_line(monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # makes `import distributed` raise ImportError
+    with pytest.raises(ImportError) as info, ck.dask_executor("local"):
+        pass
+    message = str(info.value)
+    assert "\n" not in message and "python -m pip install 'ctrlkit[dask]'" in message
+
+
+# --- Dask (skipped cleanly without it) ---------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def threaded_client():
+    distributed = pytest.importorskip("distributed")
+    client = distributed.Client(processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0")
+    yield client
+    client.close()
+
+
+def test_dask_threads_give_the_same_bits(threaded_client, reference, reference_sweep):
+    ex = threaded_client.get_executor()
+    _same(ck.compare(METHODS, SC, executor=ex, chunk_blocks=2, progress=False), reference)
+    runs = ck.sweep("noise_std", [0.0, 0.02], METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
+    for value, res in runs.items():
+        _same(res, reference_sweep[value])
+
+
+def test_dask_failing_worker_surfaces(threaded_client):
+    ex = threaded_client.get_executor()
+    with pytest.raises(ck.WorkerError, match=r"method 'bad' failed on trials 2048\.\.2099"):
+        ck.compare({"bad": _Failing()}, ck.Scenario(trials=2100), executor=ex, chunk_blocks=1, progress=False)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_dask_ctrl_c_cancels_every_submitted_future(threaded_client):
+    ex = threaded_client.get_executor()
+    sc = ck.Scenario(trials=300_000)
+    sent = _interrupt_after(1.0)
+    with pytest.raises(KeyboardInterrupt):
+        ck.compare(["rtoc_cli_patch"], sc, executor=ex, chunk_blocks=1, progress=False)
+    assert sent
+    # the scheduler drops every task: nothing left processing on any worker, no future pending
+
+    def pending():
+        return [k for k, f in threaded_client.futures.items() if f.status not in ("cancelled", "error")]
+
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        if not any(threaded_client.processing().values()) and not pending():
+            break
+        time.sleep(0.05)
+    assert not any(threaded_client.processing().values())
+    assert not pending()
+
+
+def test_dask_local_cluster_of_processes_gives_the_same_bits(reference, reference_sweep):
+    pytest.importorskip("distributed")
+    with ck.dask_executor("local", n_workers=2) as ex:
+        res = ck.compare(METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
+        runs = ck.sweep("noise_std", [0.0, 0.02], METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
+    _same(res, reference)
+    for value, r in runs.items():
+        _same(r, reference_sweep[value])
