@@ -6,7 +6,7 @@ underscore is private.
 
 from ctrlkit import paper, plotting
 from ctrlkit._executors import dask_executor
-from ctrlkit._plant import DoubleIntegratorPlant, Plant, plant_for
+from ctrlkit._plant import DoubleIntegratorPlant, Plant, StepSizeWarning, plant_for
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
     ALL_METHODS,
@@ -68,6 +68,7 @@ __all__ = [
     "SecondOrderSpec",
     "SimulationResult",
     "StepInfo",
+    "StepSizeWarning",
     "WorkerError",
     "__version__",
     "compare",

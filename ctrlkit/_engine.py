@@ -20,6 +20,11 @@ never on how blocks are grouped into chunks or spread over workers.
 
 from __future__ import annotations
 
+import functools
+import math
+import os
+import sys
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -27,13 +32,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctrlkit import _validation as v
-from ctrlkit.controllers import Controller
+from ctrlkit.controllers import PV, CLIPatch, Controller, DIPatch, DIPatchTuned, RTOCCLIPatch
 from ctrlkit.scenario import Scenario
 
 #: Trials per random-number block.
 RNG_BLOCK = 1024
-#: |theta| beyond this (or a non-finite state) marks a trial as diverged.
-DIVERGENCE_LIMIT = 1e6
+#: A trial whose final state lies beyond this many times the manoeuvre's own scale (see
+#: :func:`divergence_scale`), or is not finite, is marked diverged; every plant uses the same factor.
+DIVERGENCE_FACTOR = 1e3
+#: The relative error of the fastest closed-loop eigenvalue that the integration step may introduce before
+#: :class:`StepSizeWarning`: half a unit in the 4th significant digit the tables print.
+EIGENVALUE_TOLERANCE = 5e-5
 
 Array = NDArray[np.float64]
 
@@ -159,6 +168,8 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
     torque, sample, noise = controller.torque, controller.sample, draws.noise
     every = scenario.replan_every
     held = None
+    theta_limit, rate_limit = (DIVERGENCE_FACTOR * x for x in _scales(scenario))
+    theta0 = scenario.theta0
     with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
         for k in range(n):
             t = t0 + k * h
@@ -193,7 +204,196 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
                 tau_rec[:, k] = tau1
                 th_rec[:, k + 1], om_rec[:, k + 1] = theta, omega
         diverged = ~(np.isfinite(theta) & np.isfinite(omega) & np.isfinite(cost))
-        diverged |= np.abs(theta) > DIVERGENCE_LIMIT
+        diverged |= (np.abs(theta - theta0) > theta_limit) | (np.abs(omega) > rate_limit)
     samples = np.column_stack([theta - scenario.thetaf, omega - scenario.omegaf, cost])
     recorded = {"theta": th_rec, "omega": om_rec, "torque": tau_rec} if trajectories else None
     return Run(samples, diverged, recorded)
+
+
+# --- issue 11: the step against the loop, and divergence on the manoeuvre's own scale -----------------------
+
+
+class StepSizeWarning(UserWarning):
+    """The integration step is stable but too coarse for the accuracy the tables print (4 significant
+    digits); the message gives the largest step that is."""
+
+
+def divergence_scale(scenario: Scenario) -> float:
+    """The manoeuvre's own scale of angle, in rad: the largest of ``|thetaf - theta0|``, ``|omega0|*T``,
+    ``|omegaf|*T``, the nominal plan's excursion from ``theta0`` and the sensor noise, divided by
+    ``1 - inertia_spread`` (the lightest vehicle turns the nominal torque into that much more motion).
+
+    A trial whose final ``|theta - theta0|`` exceeds :data:`DIVERGENCE_FACTOR` times it, or whose final rate
+    exceeds that factor times the rate scale (the same quantities per unit time, and the noise per step),
+    is diverged: no healthy trial of a stable loop gets there, while an RK4 blow-up (growth by
+    ``|R(h*lambda)|`` per step) passes it long before it overflows.
+
+    Examples
+    --------
+    >>> divergence_scale(Scenario(thetaf=9.5e5, inertia_spread=0.0))
+    950000.0
+    """
+    return _scales(scenario)[0]
+
+
+@functools.lru_cache(maxsize=256)
+def _scales(scenario: Scenario) -> tuple[float, float]:
+    """(angle scale, rate scale) of the manoeuvre, see :func:`divergence_scale` (cached: scenarios are
+    frozen, and every chunk of a run asks)."""
+    horizon, plan = scenario.horizon, scenario.plan
+    t = scenario.start_time + horizon * np.linspace(0.0, 1.0, 201)
+    excursion = float(np.max(np.abs(plan.angle(t) - scenario.theta0)))
+    top_rate = float(np.max(np.abs(plan.rate(t))))
+    angle = max(
+        abs(scenario.thetaf - scenario.theta0),
+        abs(scenario.omega0) * horizon,
+        abs(scenario.omegaf) * horizon,
+        excursion,
+        scenario.noise_std,
+        1e-9 * max(1.0, abs(scenario.theta0), abs(scenario.thetaf)),  # a zero manoeuvre without noise
+    )
+    rate = max(angle / horizon, top_rate, scenario.noise_std / scenario.step)
+    lightest = 1.0 - scenario.inertia_spread
+    return angle / lightest, rate / lightest
+
+
+def _rk4_factor(z):
+    """RK4's amplification of ``x' = lambda x`` over one step, ``z = h*lambda``."""
+    return 1 + z * (1 + z * (1 / 2 + z * (1 / 6 + z / 24)))
+
+
+def _loop_gains(controller) -> tuple[float, float] | None:
+    """(KP, KV) of the P+V loop that closes around the plant at every RK4 stage, or None (open loop,
+    RTOC: their torque within a step is a polynomial in t, which RK4 integrates exactly)."""
+    if isinstance(controller, (PV, DIPatch, DIPatchTuned, CLIPatch, RTOCCLIPatch)):
+        return float(controller.kp), float(controller.kv)
+    return None
+
+
+def _eigenvalues(kp: float, kv: float, inertia: Array) -> Array:
+    """Roots of ``I s^2 + KV s + KP`` for each inertia, shape (len(inertia), 2), complex."""
+    disc = np.sqrt((kv * kv - 4 * inertia * kp).astype(complex))
+    return np.stack([(-kv + disc) / (2 * inertia), (-kv - disc) / (2 * inertia)], axis=1)
+
+
+def _radius(h: float, kp: float, kv: float, inertia: Array, update: str) -> Array:
+    """Spectral radius of the engine's one-step closed-loop transition, per inertia."""
+    if update == "continuous":  # RK4 on x' = A x: the transition R(hA) has eigenvalues R(h*lambda)
+        return np.abs(_rk4_factor(h * _eigenvalues(kp, kv, inertia))).max(axis=1)
+    # zoh: tau = -KP theta - KV omega held over the step, integrated exactly (constant acceleration)
+    a, b = kp / inertia, kv / inertia
+    m = np.empty((inertia.size, 2, 2))
+    m[:, 0, 0], m[:, 0, 1] = 1 - h * h * a / 2, h - h * h * b / 2
+    m[:, 1, 0], m[:, 1, 1] = -h * a, 1 - h * b
+    return np.abs(np.linalg.eigvals(m)).max(axis=1)
+
+
+def _eigenvalue_error(h: float, kp: float, kv: float, inertia: Array) -> Array:
+    """Relative error of the closed-loop eigenvalues RK4 realizes: ``|log(R(h*lam))/h - lam| / |lam|``."""
+    lam = _eigenvalues(kp, kv, inertia)
+    with np.errstate(all="ignore"):
+        err = np.abs(np.log(_rk4_factor(h * lam)) / h - lam) / np.abs(lam)
+    return np.where(np.abs(lam) > 0, err, 0.0).max(axis=1)
+
+
+def _largest(ok, h: float) -> float:
+    """The largest step in (0, h] for which ``ok(step)`` holds, by bisection (``ok`` holds near 0), rounded
+    down to 4 significant digits (so that the step a message prints is itself one that holds)."""
+    lo, hi = 0.0, h
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    if lo <= 0:
+        return lo
+    unit = 10.0 ** (math.floor(math.log10(lo)) - 3)
+    return math.floor(lo / unit) * unit
+
+
+def _whole_step(scenario: Scenario, h: float) -> float:
+    """The largest step <= h that divides the horizon (and the re-plan interval) into whole steps."""
+    first = math.ceil(scenario.horizon / h * (1 - 1e-12))
+    for n in range(max(first, 1), max(first, 1) + 10_000):
+        step = scenario.horizon / n
+        interval = scenario.replan_interval
+        if interval is None or abs(interval / step - round(interval / step)) <= 1e-9 * interval / step:
+            return step
+    return scenario.horizon / first
+
+
+def check_step(scenario: Scenario, controllers) -> None:
+    """Relate the integration step to each controller's closed loop, at every inertia of the spread.
+
+    Every feedback method of the double integrator closes the loop ``I s^2 + KV s + KP`` around the plant
+    (P+V, the patching filters, rtoc_cli_patch's inner loop). Continuous update: the engine's step is RK4's
+    transition ``R(hA)``, ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24``; zoh: the held control's exact
+    transition. Outside the stability region (spectral radius > 1 at some inertia) the trials grow without
+    bound: ``ValueError`` naming the step, the method and the largest stable step. Stable, but with RK4
+    misplacing a closed-loop eigenvalue by more than :data:`EIGENVALUE_TOLERANCE` (relative):
+    :class:`StepSizeWarning`, once for all the methods concerned, with the largest step that is accurate.
+    Open loop and RTOC apply a torque that is a polynomial in t over each step, integrated exactly, so
+    neither the step nor RTOC's re-plan interval can make their integration unstable or inaccurate (the
+    re-plan interval changes the method, which is its purpose). Controllers ctrlkit does not know are not
+    checked; their blow-ups are still caught as divergence.
+    """
+    unstable, coarse = [], []
+    for ctrl in controllers:
+        gains = _loop_gains(ctrl)
+        if gains is None:
+            continue
+        verdict = _analyse(scenario.step, scenario.update, scenario.inertia, scenario.inertia_spread, *gains)
+        if verdict[0] == "unstable":
+            unstable.append((verdict[1], ctrl.name, gains, verdict[2], verdict[3]))
+        elif verdict[0] == "coarse":
+            coarse.append((ctrl.name, verdict[1], verdict[2]))
+    h, update = scenario.step, scenario.update
+    if unstable:
+        stable, name, (kp, kv), worst, growth = min(unstable)
+        how = (
+            "RK4's stability region"
+            if update == "continuous"
+            else "the stability region of the control held over each step (update='zoh')"
+        )
+        others = [u[1] for u in unstable if u[1] != name]
+        also = f" (also for {', '.join(map(repr, others))})" if others else ""
+        raise ValueError(
+            f"step={h!r} is outside {how} for method {name!r}{also}: its loop I*s^2 + KV*s + KP "
+            f"(KP={kp:.6g}, KV={kv:.6g}) at inertia I={worst:.4g} grows by {growth:.3g} per step; the "
+            f"largest stable step is {stable:.4g}, e.g. step={_whole_step(scenario, stable)!r}"
+        )
+    if coarse:
+        safe = min(c[2] for c in coarse)
+        names = ", ".join(repr(c[0]) for c in coarse)
+        warnings.warn(
+            f"step={h!r} is stable but too coarse for 4 significant digits for {names}: RK4 misplaces the "
+            f"closed-loop eigenvalues by up to {max(c[1] for c in coarse):.1e} (relative); the largest safe "
+            f"step is {safe:.4g}, e.g. step={_whole_step(scenario, safe)!r}",
+            StepSizeWarning,
+            stacklevel=user_stacklevel(),
+        )
+
+
+@functools.lru_cache(maxsize=1024)
+def _analyse(h: float, update: str, i0: float, spread: float, kp: float, kv: float) -> tuple:
+    """("unstable", largest stable step, worst inertia, growth per step) | ("coarse", eigenvalue error,
+    largest safe step) | ("ok",) for the loop (KP, KV) at step h over the inertia spread (cached)."""
+    inertia = np.linspace(i0 * (1 - spread), i0 * (1 + spread), 65) if spread > 0 else np.array([i0])
+    radius = _radius(h, kp, kv, inertia, update)
+    if radius.max() > 1 + 1e-12:
+        stable = _largest(lambda x: _radius(x, kp, kv, inertia, update).max() <= 1 + 1e-12, h)
+        return ("unstable", stable, float(inertia[np.argmax(radius)]), float(radius.max()))
+    if update == "continuous":
+        err = float(_eigenvalue_error(h, kp, kv, inertia).max())
+        if err > EIGENVALUE_TOLERANCE:
+            safe = _largest(lambda x: _eigenvalue_error(x, kp, kv, inertia).max() <= EIGENVALUE_TOLERANCE, h)
+            return ("coarse", err, safe)
+    return ("ok",)
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` that makes a warning raised by the caller point at the first frame outside
+    ctrlkit (the user's line), however deep inside ctrlkit it is raised."""
+    package = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package + os.sep):
+        frame, level = frame.f_back, level + 1
+    return level

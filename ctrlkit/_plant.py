@@ -18,12 +18,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctrlkit import _engine
-from ctrlkit._engine import Run
+from ctrlkit._engine import Run, StepSizeWarning
 from ctrlkit._stats import METRICS
 from ctrlkit.controllers import ALL_METHODS, METHODS, make_controller
 from ctrlkit.scenario import Scenario
 
-__all__ = ["DoubleIntegratorPlant", "Plant", "Run", "plant_for"]
+__all__ = ["DoubleIntegratorPlant", "Plant", "Run", "StepSizeWarning", "plant_for"]
 
 Array = NDArray[np.float64]
 
@@ -109,10 +109,10 @@ class DoubleIntegratorPlant(Plant):
         return _engine.integrate(controller, scenario, draws, trajectories)
 
     def check_step(self, scenario, controllers):
-        return None
+        _engine.check_step(scenario, controllers)
 
     def divergence(self, scenario):
-        return _engine.DIVERGENCE_LIMIT
+        return _engine.divergence_scale(scenario)
 
     def trial_parameters(self, draws):
         return {"inertia": draws.inertia}

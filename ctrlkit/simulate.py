@@ -332,13 +332,17 @@ def _result(plant, controller, scenario, runs, parameters, trial_numbers) -> Sim
     )
 
 
-def warn_diverged(method: str, count: int, trials: int, limit: float = math.nan) -> None:
-    """Warn, once per method, that some trials diverged."""
+def warn_diverged(method: str, count: int, trials: int, scale: float = math.nan) -> None:
+    """Warn, once per method, that some trials diverged (``scale``: the plant's :meth:`Plant.divergence`)."""
     if count:
-        bound = f"beyond {limit:g}" if math.isfinite(limit) else "out of bounds"
+        bound = (
+            f"beyond {_engine.DIVERGENCE_FACTOR:g} times the manoeuvre's scale ({scale:.3g})"
+            if math.isfinite(scale)
+            else "out of bounds"
+        )
         warnings.warn(
-            f"{count} of {trials} trials of {method!r} diverged (state {bound} or not finite); they are "
-            "counted in the result and left out of its statistics",
+            f"{count} of {trials} trials of {method!r} diverged (final state {bound}, or not finite); "
+            "they are counted in the result and left out of its statistics",
             DivergenceWarning,
-            stacklevel=3,
+            stacklevel=_engine.user_stacklevel(),
         )

@@ -1,6 +1,8 @@
 """The RK4 batch engine, the seven controllers and the patching filters, against DESIGN.md's semantics."""
 
+import json
 import math
+import warnings
 
 import control as ct
 import numpy as np
@@ -455,3 +457,164 @@ def test_repr_of_a_large_result_is_one_short_line():
     for clone in (pickle.loads(pickle.dumps(sim)), copy.deepcopy(sim)):
         np.testing.assert_array_equal(clone.cost, sim.cost)
         assert clone.statistics.to_dict() == sim.statistics.to_dict()
+
+
+# --- issue 11: the step against the loop ----------------------------------------------------------------
+
+
+def _engine_transition(kp, kv, inertia, h, update):
+    """The engine's own one-step map of the noise-free P+V loop toward 0, column by column: one step from
+    the basis states (theta, omega) = (1, 0) and (0, 1). Linear, so these columns are its matrix."""
+    sc = ck.Scenario(
+        trials=2, step=h, final_time=h, thetaf=0.0, noise_std=0.0, inertia_spread=0.0, update=update
+    )
+    columns = []
+    for x0 in ((1.0, 0.0), (0.0, 1.0)):
+        run = _engine.integrate(
+            ck.PV(kp, kv, 0.0),
+            sc.replace(theta0=x0[0], omega0=x0[1]),
+            _engine.Draws(np.full(2, inertia), None),
+        )
+        columns.append(run.samples[0, :2])  # final errors toward thetaf = omegaf = 0: the state
+    return np.array(columns).T
+
+
+@pytest.mark.parametrize("update", ["continuous", "zoh"])
+@pytest.mark.parametrize(
+    ("kp", "kv", "inertia", "h"),
+    [(119.95, 15.33, 0.9, 0.01), (280, 15.33, 0.5, 0.12), (1e4, 1.0, 1.0, 0.05), (50.0, 200.0, 0.2, 0.02)],
+)
+def test_step_check_radius_is_the_engines_transition(kp, kv, inertia, h, update):
+    # the analytic radius (R(h*lambda) for RK4, the held-control map for zoh) against the eigenvalues of the
+    # transition the engine itself computes
+    measured = np.abs(np.linalg.eigvals(_engine_transition(kp, kv, inertia, h, update))).max()
+    predicted = _engine._radius(h, kp, kv, np.array([inertia]), update)[0]
+    assert predicted == pytest.approx(measured, rel=1e-9)
+
+
+def test_the_issues_coarse_step_is_refused_with_the_largest_stable_step():
+    # issue 11: --step 0.25 --noise-std 0 --inertia-spread 0 --methods pv,di_patch_tuned printed 1.7 and 65
+    sc = ck.Scenario(trials=2, step=0.25, noise_std=0.0, inertia_spread=0.0)
+    with pytest.raises(ValueError, match=r"step=0\.25 is outside RK4's stability region") as info:
+        ck.compare(["pv", "di_patch_tuned"], sc)
+    message = str(info.value)
+    assert "'di_patch_tuned' (also for 'pv')" in message
+    stable = float(message.split("largest stable step is ")[1].split(",")[0])
+    # RK4's real-axis limit is |h*lambda| = 2.785; for the complex poles of KP = 280, KV = 15.33 the boundary
+    # is found by bisection: below it the engine's own transition contracts, above it grows
+    kp, kv = 280.0, sc.gains[1]
+    below = np.abs(np.linalg.eigvals(_engine_transition(kp, kv, 1.0, stable * 0.999, "continuous"))).max()
+    above = np.abs(np.linalg.eigvals(_engine_transition(kp, kv, 1.0, stable * 1.01, "continuous"))).max()
+    assert below <= 1 < above
+    # and a step just inside runs without complaint about stability
+    ok = sc.replace(step=1 / math.ceil(1 / (stable * 0.99)))
+    with pytest.warns(ck.StepSizeWarning):  # stable, but far too coarse for four digits
+        ck.compare(["pv", "di_patch_tuned"], ok)
+
+
+def test_light_vehicles_make_the_loop_fast():
+    # inertia_spread near 1: I = 0.01 I0 puts -KV/I = -1533 /s in the loop, h*lambda = -15
+    with pytest.raises(ValueError, match=r"method 'pv'.*inertia I=0\.01 "):
+        ck.simulate("pv", ck.Scenario(trials=10, inertia_spread=0.99))
+    with pytest.raises(ValueError, match=r"update='zoh'"):
+        ck.simulate("pv", ck.Scenario(trials=10, step=0.1, kp=1000.0, update="zoh"))
+    # open loop and RTOC apply a polynomial torque over each step, integrated exactly: nothing to refuse
+    res = ck.compare(["open_loop", "rtoc"], ck.Scenario(trials=10, inertia_spread=0.99, step=0.25))
+    assert res.statistics["open_loop"].diverged == 0
+
+
+def test_coarse_but_stable_step_warns_once_with_the_largest_safe_step():
+    assert issubclass(ck.StepSizeWarning, UserWarning)
+    sc = ck.Scenario(trials=20, step=0.05, noise_std=0.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ck.compare(["pv", "di_patch", "open_loop"], sc)
+    coarse = [w for w in caught if issubclass(w.category, ck.StepSizeWarning)]
+    assert len(coarse) == 1  # one cause, one warning, naming both loops
+    text = str(coarse[0].message)
+    assert "'pv', 'di_patch'" in text and "open_loop" not in text
+    assert coarse[0].filename == __file__  # points at the caller, not inside ctrlkit
+    safe = float(text.split("largest safe step is ")[1].split(",")[0])
+    # what the criterion means: the loop the engine integrates has the designed eigenvalues lambda to
+    # EIGENVALUE_TOLERANCE (relative). Measured on the engine's own one-step transition at the lightest
+    # inertia (the fastest loop): its eigenvalues mu give the realized lambda' = log(mu)/h
+    kp, kv = sc.gains
+    lam = np.roots([0.9, kv, kp])  # I s^2 + KV s + KP at I = I0 (1 - spread)
+
+    def realized_error(h):
+        mu = np.linalg.eigvals(_engine_transition(kp, kv, 0.9, h, "continuous"))
+        return max(np.min(np.abs(np.log(m) / h - lam)) / np.abs(lam[0]) for m in mu)
+
+    assert realized_error(safe) <= _engine.EIGENVALUE_TOLERANCE * (1 + 1e-6)
+    assert realized_error(2 * safe) > 8 * _engine.EIGENVALUE_TOLERANCE  # RK4's h^4: 16 times at twice h
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ck.StepSizeWarning)
+        ck.simulate("pv", sc.replace(step=1 / math.ceil(1 / safe)))  # a whole step just below: no warning
+
+
+def test_the_papers_settings_raise_no_step_warning():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ck.StepSizeWarning)
+        ck.compare("all", ck.Scenario(trials=20))
+        ck.compare("all", ck.Scenario(trials=20, step=0.001, replan_interval=0.01))  # the paper's Table 2
+
+
+# --- issue 11: divergence on the manoeuvre's own scale --------------------------------------------------
+
+
+def test_a_large_manoeuvre_drops_no_healthy_trial():
+    # issue 11: Scenario(thetaf=9.5e5) dropped 211 of 1000 open-loop trials at |theta| > 1e6. Open loop lands
+    # at thetaf * I0/I exactly (RK4 is exact for the polynomial plan), so its final error is known per trial
+    sc = ck.Scenario(thetaf=9.5e5)
+    res = ck.simulate("open_loop", sc)
+    assert not res.diverged.any()
+    expected = 9.5e5 * (1.0 / res.inertia - 1.0)
+    np.testing.assert_allclose(res.final_state_error, expected, rtol=1e-9)
+    assert res.statistics.final_state_error.std == pytest.approx(expected.std(ddof=1), rel=1e-9)
+    # far from the origin, a small manoeuvre is healthy too (|theta| > 1e6 marked every trial)
+    offset = ck.compare(["pv", "rtoc"], ck.Scenario(trials=50, theta0=5e6, thetaf=5e6 + 1.0))
+    assert all(st.diverged == 0 for st in offset.statistics.values())
+
+
+class _Unchecked(ck.Controller):
+    """The P+V law under a name the step check does not know: its blow-ups must be caught as divergence."""
+
+    name = "unchecked"
+
+    def __init__(self, kp, kv, thetaf):
+        self.kp, self.kv, self.thetaf = kp, kv, thetaf
+
+    @classmethod
+    def from_scenario(cls, scenario):
+        return cls(*scenario.gains, scenario.thetaf)
+
+    def torque(self, t, theta_hat, omega_hat, held):
+        return self.kp * (self.thetaf - theta_hat) - self.kv * omega_hat
+
+
+def test_growth_that_is_not_physical_is_diverged_counted_and_warned():
+    # a small manoeuvre (1 mrad) and a loop just outside RK4's region: |R(h*lambda)| = 1.1 per step grows
+    # 1.1^100 ~ 1.4e4 times, far beyond the manoeuvre but far below the old absolute 1e6
+    sc = ck.Scenario(trials=40, thetaf=1e-3, noise_std=0.0, inertia_spread=0.0)
+    kv = 0.0
+    kp = _find_kp_with_growth(1.1, sc.step, kv)
+    with pytest.warns(ck.DivergenceWarning, match="40 of 40 trials of 'unchecked' diverged"):
+        res = ck.compare({"unchecked": _Unchecked(kp, kv, 1e-3), "pv": "pv"}, sc)
+    assert res.statistics["unchecked"].diverged == 40 and res.statistics["unchecked"].trials == 0
+    assert res.statistics["pv"].diverged == 0
+    assert "diverged" in res.table()
+    doc = json.loads(res.to_json())  # strict JSON: no NaN
+    assert doc["methods"]["unchecked"]["cost"]["mean"] is None
+    with pytest.warns(ck.DivergenceWarning):
+        sim = ck.simulate(_Unchecked(kp, kv, 1e-3), sc)
+    assert sim.diverged.all() and math.isnan(sim.statistics.cost.mean)
+
+
+def _find_kp_with_growth(growth, h, kv):
+    """KP whose undamped loop makes RK4 grow by ``growth`` per step (|R(i y)| increases with y past 2.83)."""
+    lo, hi = 0.0, (4.0 / h) ** 2
+    for _ in range(100):
+        mid = (lo + hi) / 2
+        r = _engine._radius(h, mid, kv, np.array([1.0]), "continuous")[0]
+        lo, hi = (mid, hi) if r < growth else (lo, mid)
+    return lo

@@ -1,7 +1,5 @@
 """Bad input gets a clear error, numerics stay finite, runs stop cleanly, nothing is left half-written."""
 
-import json
-import math
 import os
 import signal
 import subprocess
@@ -91,17 +89,12 @@ def test_rtoc_solvers_stay_finite_near_the_singular_end(solver):
 
 
 def test_diverging_trials_are_counted_reported_and_warned():
-    sc = ck.Scenario(trials=40, kp=1e9, kv=1.0)  # h*sqrt(KP) = 316: RK4 far outside its stability region
-    with pytest.warns(ck.DivergenceWarning, match="40 of 40 trials of 'pv' diverged"):
-        res = ck.compare(["pv", "open_loop"], sc)
-    assert res.statistics["pv"].diverged == 40 and res.statistics["pv"].trials == 0
-    assert res.statistics["open_loop"].diverged == 0
-    assert "diverged" in res.table()
-    doc = json.loads(res.to_json())  # strict JSON: no NaN
-    assert doc["methods"]["pv"]["cost"]["mean"] is None and doc["methods"]["pv"]["diverged"] == 40
-    with pytest.warns(ck.DivergenceWarning):
-        sim = ck.simulate("pv", sc)
-    assert sim.diverged.all() and math.isnan(sim.statistics().cost.mean)
+    # h*sqrt(KP) = 316: RK4 far outside its stability region, which ctrlkit now refuses up front (issue 11);
+    # counting, reporting and warning diverged trials is tested in tests/test_engine.py with a controller
+    # the step check does not know
+    sc = ck.Scenario(trials=40, kp=1e9, kv=1.0)
+    with pytest.raises(ValueError, match="outside RK4's stability region for method 'pv'"):
+        ck.compare(["pv", "open_loop"], sc)
 
 
 # --- CLI exit statuses -------------------------------------------------------------------------------------
