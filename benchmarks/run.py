@@ -1,6 +1,6 @@
 """Measure ctrlkit's speed in one run on one machine, side by side with plain python-control.
 
-    python benchmarks/run.py [--json PATH] [--quick]
+    python benchmarks/run.py [--json PATH] [--quick] [--executor]
 
 1. the paper's Table 3 workload (6 methods x 1000 trials, h = 0.01), warm, best of 5;
 2. the same workload the way a python-control user would write it without ctrlkit: one
@@ -12,8 +12,9 @@
 5. the time of ``import ctrlkit`` (in a fresh interpreter, best of 5);
 
 and the floating-point work per trial-step (counted, not estimated) against the machine's practical limit for
-numpy elementwise arithmetic. Targets (2-core machine): (1) <= 0.1 s, (2) >= 300x, (3) <= 3 s and <= 500 MB,
-(5) <= 1.0 s.
+numpy elementwise arithmetic. With ``--executor`` (needs the ``[dask]`` extra): 10^6 trials of one method on
+the local pool and on a 2-worker Dask LocalCluster, and the per-task overhead of each.
+Targets (2-core machine): (1) <= 0.1 s, (2) >= 300x, (3) <= 3 s and <= 500 MB, (5) <= 1.0 s.
 """
 
 from __future__ import annotations
@@ -206,6 +207,30 @@ def import_time() -> float:
     return min(times)
 
 
+# 6 ------------------------------------------------------------------------------------------------------
+
+
+def executor_rows(trials: int, method: str = "rtoc") -> dict[str, float]:
+    """Wall time of ``trials`` trials of ``method`` on the local 2-process pool and on a 2-worker Dask
+    LocalCluster (started beforehand, warmed up), and each one's overhead per task: the wall time per
+    task of 256 one-block tasks whose compute is negligible (open loop, 2 steps, no noise)."""
+    sc = ck.Scenario(trials=trials)
+    tiny = ck.Scenario(trials=256 * _engine.RNG_BLOCK, step=0.5, noise_std=0.0)
+    ck.compare([method], ck.Scenario(trials=100_000), workers=2, progress=False)  # warm the pool's path
+    local = best_of(lambda: ck.compare([method], sc, workers=2, progress=False), 2)
+    local_task = best_of(lambda: ck.compare(["open_loop"], tiny, workers=2, chunk_blocks=1), 2) / 256
+    with ck.dask_executor("local", n_workers=2) as ex:
+        ck.compare([method], ck.Scenario(trials=100_000), executor=ex, progress=False)  # workers import
+        dask = best_of(lambda: ck.compare([method], sc, executor=ex, progress=False), 2)
+        dask_task = best_of(lambda: ck.compare(["open_loop"], tiny, executor=ex, chunk_blocks=1), 2) / 256
+    return {
+        "local_s": local,
+        "dask_s": dask,
+        "local_task_ms": 1e3 * local_task,
+        "dask_task_ms": 1e3 * dask_task,
+    }
+
+
 # --------------------------------------------------------------------------------------------------------
 
 
@@ -214,6 +239,9 @@ def main(argv=None) -> int:
     parser.add_argument("--json", metavar="PATH", help="also write the measurements as JSON")
     parser.add_argument(
         "--quick", action="store_true", help="10^5 instead of 10^6 trials, 10 baseline trials"
+    )
+    parser.add_argument(
+        "--executor", action="store_true", help="also the local pool against a 2-worker Dask LocalCluster"
     )
     args = parser.parse_args(argv)
     big = 10**5 if args.quick else 10**6
@@ -271,6 +299,15 @@ def main(argv=None) -> int:
     imp = import_time()
     results["import_s"] = imp
     print(f"5. import ctrlkit: {imp * 1e3:.0f} ms  [target <= 1000 ms]; sympy and control are not imported")
+
+    if args.executor:
+        ex = executor_rows(big)
+        results["executor"] = ex
+        print(
+            f"6. {big:,} trials of rtoc: local pool (2 processes) {ex['local_s']:.2f} s, Dask LocalCluster "
+            f"(2 workers) {ex['dask_s']:.2f} s; overhead per task {ex['local_task_ms']:.2f} ms local, "
+            f"{ex['dask_task_ms']:.2f} ms Dask"
+        )
 
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")

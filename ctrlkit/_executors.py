@@ -14,6 +14,11 @@ from typing import Any
 
 __all__ = ["dask_executor"]
 
+#: Dask's nannies start workers with MALLOC_TRIM_THRESHOLD_=65536, which also freezes glibc's mmap threshold
+#: at 128 KiB: every temporary array of a chunk (16,384 doubles) is then mmap'ed and unmapped, and the engine
+#: runs 3-4 times slower (measured: 2.2 s against 0.6 s for 50,000 RTOC trials). Serving allocations below
+#: 16 MiB from the heap restores the speed; workers started by hand want the same variable.
+WORKER_ENV = {"MALLOC_MMAP_THRESHOLD_": str(16 * 2**20)}
 #: The one line shown when dask is missing.
 INSTALL_HINT = "running on Dask needs dask.distributed: python -m pip install 'ctrlkit[dask]'"
 
@@ -27,7 +32,8 @@ def dask_executor(address: str = "local", **cluster_options: Any) -> Iterator[Ex
     address : str, default "local"
         ``"local"`` starts a ``distributed.LocalCluster`` with one single-threaded worker process per core;
         anything else is a running scheduler's address (``"tcp://host:8786"``) that a ``Client`` connects
-        to. Workers must be able to import ctrlkit.
+        to. Workers must be able to import ctrlkit; start them with ``MALLOC_MMAP_THRESHOLD_=16777216``
+        in their environment (see :data:`WORKER_ENV`), or the engine runs 3-4 times slower on them.
     **cluster_options
         Passed to ``LocalCluster`` (only with ``"local"``), e.g. ``n_workers=2``.
 
@@ -57,10 +63,15 @@ def dask_executor(address: str = "local", **cluster_options: Any) -> Iterator[Ex
         raise ImportError(INSTALL_HINT) from None
     cluster = None
     if address == "local":
+        import dask.config
+
         options = {"n_workers": os.cpu_count() or 1, "threads_per_worker": 1, "processes": True}
         options.update(cluster_options)
         options.setdefault("dashboard_address", ":0")  # any free port: never clash with a running one
-        cluster = LocalCluster(**options)
+        # set before the worker processes start (glibc reads it once); the nannies' ``env`` comes too late
+        spawn_env = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV}
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": spawn_env}):
+            cluster = LocalCluster(**options)
         client = Client(cluster)
     else:
         if cluster_options:

@@ -179,8 +179,8 @@ def _interrupt_after(seconds):
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_ctrl_c_ends_the_local_pool_within_half_a_second():
     # issue 11: the process and its workers gone within 0.5 s of the interrupt (was about 3 s)
-    sc = ck.Scenario(trials=400_000)
-    sent = _interrupt_after(1.5)
+    sc = ck.Scenario(trials=4_000_000)  # about 8 s on 2 cores: the interrupt comes long before the end
+    sent = _interrupt_after(1.0)
     with pytest.raises(KeyboardInterrupt):
         ck.compare(["rtoc_cli_patch"], sc, workers=2, chunk_blocks=64, progress=False)
     caught = time.monotonic()
@@ -236,10 +236,10 @@ def test_dask_failing_worker_surfaces(threaded_client):
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_dask_ctrl_c_cancels_every_submitted_future(threaded_client):
     ex = threaded_client.get_executor()
-    sc = ck.Scenario(trials=300_000)
+    sc = ck.Scenario(trials=1_000_000)
     sent = _interrupt_after(1.0)
     with pytest.raises(KeyboardInterrupt):
-        ck.compare(["rtoc_cli_patch"], sc, executor=ex, chunk_blocks=1, progress=False)
+        ck.compare(["rtoc_cli_patch"], sc, executor=ex, chunk_blocks=2, progress=False)
     assert sent
     # the scheduler drops every task: nothing left processing on any worker, no future pending
 
