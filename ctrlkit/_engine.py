@@ -299,12 +299,14 @@ def _eigenvalue_error(h: float, kp: float, kv: float, inertia: Array) -> Array:
 def _largest(ok, h: float) -> float:
     """The largest step in (0, h] for which ``ok(step)`` holds, by bisection (``ok`` holds near 0), rounded
     down to 4 significant digits (so that the step a message prints is itself one that holds)."""
-    lo, hi = 0.0, h
+    lo, hi = h, h
+    while lo > 0 and not ok(lo):  # halve down to a step that holds (fast loops need tiny steps)
+        lo, hi = lo / 2, lo
+    if lo <= 0:
+        return 0.0
     for _ in range(60):
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    if lo <= 0:
-        return lo
     unit = 10.0 ** (math.floor(math.log10(lo)) - 3)
     return math.floor(lo / unit) * unit
 
@@ -355,10 +357,14 @@ def check_step(scenario: Scenario, controllers) -> None:
         )
         others = [u[1] for u in unstable if u[1] != name]
         also = f" (also for {', '.join(map(repr, others))})" if others else ""
+        fix = (
+            f"the largest stable step is {stable:.4g}, e.g. step={_whole_step(scenario, stable)!r}"
+            if stable > 0
+            else "no step is: check the gains and the inertia"
+        )
         raise ValueError(
             f"step={h!r} is outside {how} for method {name!r}{also}: its loop I*s^2 + KV*s + KP "
-            f"(KP={kp:.6g}, KV={kv:.6g}) at inertia I={worst:.4g} grows by {growth:.3g} per step; the "
-            f"largest stable step is {stable:.4g}, e.g. step={_whole_step(scenario, stable)!r}"
+            f"(KP={kp:.6g}, KV={kv:.6g}) at inertia I={worst:.4g} grows by {growth:.3g} per step; {fix}"
         )
     if coarse:
         safe = min(c[2] for c in coarse)
@@ -377,12 +383,19 @@ def _analyse(h: float, update: str, i0: float, spread: float, kp: float, kv: flo
     """("unstable", largest stable step, worst inertia, growth per step) | ("coarse", eigenvalue error,
     largest safe step) | ("ok",) for the loop (KP, KV) at step h over the inertia spread (cached)."""
     inertia = np.linspace(i0 * (1 - spread), i0 * (1 + spread), 65) if spread > 0 else np.array([i0])
-    radius = _radius(h, kp, kv, inertia, update)
-    if radius.max() > 1 + 1e-12:
-        stable = _largest(lambda x: _radius(x, kp, kv, inertia, update).max() <= 1 + 1e-12, h)
-        return ("unstable", stable, float(inertia[np.argmax(radius)]), float(radius.max()))
+
+    def stable_at(x):
+        r = _radius(x, kp, kv, inertia, update)
+        return bool(np.all(np.isfinite(r)) and r.max() <= 1 + 1e-12)
+
+    with np.errstate(all="ignore"):  # absurd inertias or gains: non-finite eigenvalues count as unstable
+        radius = _radius(h, kp, kv, inertia, update)
+        if not stable_at(h):
+            worst = int(np.argmax(np.where(np.isfinite(radius), radius, np.inf)))
+            return ("unstable", _largest(stable_at, h), float(inertia[worst]), float(radius[worst]))
     if update == "continuous":
-        err = float(_eigenvalue_error(h, kp, kv, inertia).max())
+        with np.errstate(all="ignore"):
+            err = float(_eigenvalue_error(h, kp, kv, inertia).max())
         if err > EIGENVALUE_TOLERANCE:
             safe = _largest(lambda x: _eigenvalue_error(x, kp, kv, inertia).max() <= EIGENVALUE_TOLERANCE, h)
             return ("coarse", err, safe)
