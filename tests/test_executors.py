@@ -263,3 +263,19 @@ def test_dask_local_cluster_of_processes_gives_the_same_bits(reference, referenc
     _same(res, reference)
     for value, r in runs.items():
         _same(r, reference_sweep[value])
+
+
+def test_unknown_options_are_type_errors_naming_them():
+    with pytest.raises(TypeError, match="worker"):
+        ck.sweep("noise_std", [0.0], ["pv"], SC, worker=2)
+    with pytest.raises(TypeError, match="chunks"):
+        ck.compare(["pv"], SC, chunks=2)
+    with pytest.raises(ValueError, match=r"parameter must be a Scenario field .*got 'noise'"):
+        ck.sweep("noise", [0.0], ["pv"], SC)
+    pytest.importorskip("distributed")
+    with pytest.raises(TypeError, match="n_workers: cluster options only apply to address='local'"):
+        with ck.dask_executor("tcp://127.0.0.1:1", n_workers=2):
+            pass
+    with pytest.raises(ValueError, match="address must be 'local' or a scheduler address"):
+        with ck.dask_executor(""):
+            pass
