@@ -5,6 +5,8 @@ underscore is private.
 """
 
 from ctrlkit import paper, plotting, rigid_body
+from ctrlkit._executors import dask_executor
+from ctrlkit._plant import DoubleIntegratorPlant, Plant, StepSizeWarning, plant_for
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
     ALL_METHODS,
@@ -25,7 +27,7 @@ from ctrlkit.filters import (
     double_integrator_filter,
     nominal_response,
 )
-from ctrlkit.montecarlo import ComparisonResult, compare, compare_rtoc_solvers, sweep
+from ctrlkit.montecarlo import ComparisonResult, WorkerError, compare, compare_rtoc_solvers, sweep
 from ctrlkit.optimal import (
     RTOC_SOLVERS,
     MinEnergyPlan,
@@ -38,7 +40,7 @@ from ctrlkit.plant import double_integrator, pv_loop
 from ctrlkit.rigid_body import EigenaxisPlan, RigidBodyScenario
 from ctrlkit.rigid_body.optimal_slew import OptimalSlew, SlewConvergenceError, optimal_slew
 from ctrlkit.scenario import Scenario
-from ctrlkit.simulate import DivergenceWarning, SimulationResult, simulate
+from ctrlkit.simulate import DivergenceWarning, SimulationResult, replay, simulate
 from ctrlkit.specs import PVDesign, SecondOrderSpec, StepInfo, design_pv, pv_closed_loop, spec_from_gains
 
 __version__ = "0.1.0"
@@ -67,6 +69,7 @@ __all__ = [
     "DIPatch",
     "DIPatchTuned",
     "DivergenceWarning",
+    "DoubleIntegratorPlant",
     "EigenaxisPlan",
     "MethodStatistics",
     "MinEnergyPlan",
@@ -74,6 +77,7 @@ __all__ = [
     "OpenLoop",
     "OptimalSlew",
     "PVDesign",
+    "Plant",
     "RTOCCLIPatch",
     "RigidBodyScenario",
     "Scenario",
@@ -81,10 +85,13 @@ __all__ = [
     "SimulationResult",
     "SlewConvergenceError",
     "StepInfo",
+    "StepSizeWarning",
+    "WorkerError",
     "__version__",
     "compare",
     "compare_rtoc_solvers",
     "control_law_inversion_filter",
+    "dask_executor",
     "design_pv",
     "double_integrator",
     "double_integrator_filter",
@@ -93,9 +100,11 @@ __all__ = [
     "nominal_response",
     "optimal_slew",
     "paper",
+    "plant_for",
     "plotting",
     "pv_closed_loop",
     "pv_loop",
+    "replay",
     "rigid_body",
     "rtoc_determinant",
     "rtoc_matrix",
