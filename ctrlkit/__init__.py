@@ -4,7 +4,7 @@ The public surface is what this module exports; everything in a module whose nam
 underscore is private.
 """
 
-from ctrlkit import paper, plotting
+from ctrlkit import lessons, paper, plotting
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
     ALL_METHODS,
@@ -71,6 +71,7 @@ __all__ = [
     "design_pv",
     "double_integrator",
     "double_integrator_filter",
+    "lessons",
     "make_controller",
     "min_energy_plan",
     "nominal_response",

@@ -1,4 +1,8 @@
-"""Every teaching notebook runs top to bottom in a fresh kernel, in fast mode, and is committed clean."""
+"""Every teaching notebook runs top to bottom in a fresh kernel, in fast mode, and is committed clean.
+
+The run sets ``CTRLKIT_CHECK_EXERCISES``, so the cells after each exercise assert its answer, and
+``CTRLKIT_STATIC``, so the slider panels draw their default values (no one is there to move them).
+"""
 
 import time
 from pathlib import Path
@@ -26,6 +30,8 @@ def test_notebook_is_committed_without_outputs(path):
 def test_notebook_runs(path, monkeypatch):
     monkeypatch.setenv("CTRLKIT_FAST", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("CTRLKIT_CHECK_EXERCISES", "1")
+    monkeypatch.setenv("CTRLKIT_STATIC", "1")
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(
         nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}

@@ -1,0 +1,374 @@
+"""The interactive lessons of the teaching notebooks: what each slider panel computes, and its figure.
+
+Each lesson is a pair: a function that computes the lesson's numbers from the slider values (a frozen result
+object, testable on its own) and a callback that draws them and returns the
+:class:`matplotlib.figure.Figure`. The notebooks connect a callback to sliders with :func:`interact`, which
+falls back to the plot of the default values where no one can move a slider (ipywidgets missing, or
+``CTRLKIT_STATIC`` set, as the test suite and the docs build do).
+
+Importing this module imports neither matplotlib nor python-control nor ipywidgets; the functions do.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ctrlkit.scenario import Scenario
+from ctrlkit.specs import PAPER_SETTLING_RULE, SecondOrderSpec, design_pv
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "GainDesignLesson",
+    "PatchingFilterLesson",
+    "gain_design_lesson",
+    "gain_design_values",
+    "interact",
+    "patching_filter_lesson",
+    "patching_filter_values",
+]
+
+Array = NDArray[np.float64]
+
+
+# ------------------------------------------------------------------------------------ 1. gain design
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class GainDesignLesson:
+    """The numbers behind :func:`gain_design_lesson`: a design and its measured step response."""
+
+    damping_ratio: float
+    #: Natural frequency from the settling rule, ``R/(xi ts)`` [rad/s].
+    natural_frequency: float
+    kp: float
+    kv: float
+    #: The settling time asked for, which the rule turns into the natural frequency [s].
+    formula_settling_time: float
+    #: The settling time ``control.step_info`` measures for ``settling_band`` [s].
+    measured_settling_time: float
+    settling_band: float
+    #: Percent overshoot measured by ``control.step_info``.
+    overshoot: float
+    time: Array
+    #: The closed loop's unit step response ``theta(t)`` on ``time``.
+    angle: Array
+
+
+def gain_design_values(
+    damping_ratio: float = 0.7,
+    settling_time: float = 0.6,
+    *,
+    settling_rule: float = PAPER_SETTLING_RULE,
+    settling_band: float = 0.02,
+    inertia: float = 1.0,
+) -> GainDesignLesson:
+    """Design P+V gains from a damping ratio and a settling time, and measure the design's step response.
+
+    Parameters
+    ----------
+    damping_ratio, settling_time, settling_rule, inertia
+        As in :class:`ctrlkit.SecondOrderSpec`.
+    settling_band : float, default 0.02
+        The band around the final value that defines the measured settling time.
+
+    Returns
+    -------
+    GainDesignLesson
+
+    Examples
+    --------
+    The paper's specification: the rule's 0.6 s is the 1 % settling time, the 2 % band is reached earlier.
+
+    >>> lesson = gain_design_values(0.7, 0.6)
+    >>> round(lesson.kp, 2), round(lesson.kv, 2), round(lesson.measured_settling_time, 3)
+    (119.95, 15.33, 0.546)
+    """
+    import control as ct
+
+    design = design_pv(
+        SecondOrderSpec(
+            damping_ratio=damping_ratio,
+            settling_time=settling_time,
+            settling_rule=settling_rule,
+            inertia=inertia,
+        )
+    )
+    info = design.step_info(settling_band=settling_band)
+    horizon = 1.5 * max(design.settling_time, info.settling_time)
+    time = np.linspace(0.0, horizon, 1501)
+    angle = np.asarray(ct.step_response(design.closed_loop, time).outputs, dtype=float).ravel()
+    return GainDesignLesson(
+        damping_ratio=design.damping_ratio,
+        natural_frequency=design.natural_frequency,
+        kp=design.kp,
+        kv=design.kv,
+        formula_settling_time=design.settling_time,
+        measured_settling_time=info.settling_time,
+        settling_band=settling_band,
+        overshoot=info.overshoot,
+        time=time,
+        angle=angle,
+    )
+
+
+def gain_design_lesson(
+    damping_ratio: float = 0.7,
+    settling_time: float = 0.6,
+    *,
+    settling_rule: float = PAPER_SETTLING_RULE,
+    settling_band: float = 0.02,
+    inertia: float = 1.0,
+    ax=None,
+) -> Figure:
+    """Step response of the P+V design for a specification, with the formula's and the measured settling time.
+
+    Parameters are those of :func:`gain_design_values`; ``ax`` draws into an existing axes.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> fig = gain_design_lesson(0.5, 1.0)
+    >>> fig.axes[0].get_title()
+    'ξ = 0.5, ts = 1 s → KP = 84.64, KV = 9.20'
+    """
+    from ctrlkit.plotting import _figure_axes
+
+    v = gain_design_values(
+        damping_ratio,
+        settling_time,
+        settling_rule=settling_rule,
+        settling_band=settling_band,
+        inertia=inertia,
+    )
+    fig, (axis,) = _figure_axes(ax, 1, (7, 4))
+    axis.plot(v.time, v.angle, label="θ(t), unit step of θd")
+    band = 100 * v.settling_band
+    axis.axhspan(1 - v.settling_band, 1 + v.settling_band, color="0.85", label=f"±{band:g} % band")
+    axis.axvline(
+        v.formula_settling_time,
+        color="C1",
+        ls="--",
+        label=f"formula ts = {settling_rule:g}/(ξ ωn) = {v.formula_settling_time:.3f} s",
+    )
+    axis.axvline(
+        v.measured_settling_time,
+        color="C2",
+        label=f"measured ts ({band:g} %) = {v.measured_settling_time:.3f} s",
+    )
+    axis.set_xlabel("time t [s]")
+    axis.set_ylabel("θ(t)")
+    axis.set_title(
+        f"ξ = {v.damping_ratio:g}, ts = {v.formula_settling_time:g} s → KP = {v.kp:.2f}, KV = {v.kv:.2f}"
+    )
+    axis.grid(True, alpha=0.3)
+    axis.legend(loc="lower right", fontsize="small")
+    return fig
+
+
+# ------------------------------------------------------------------------------- 3. patching filters
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PatchingFilterLesson:
+    """The numbers behind :func:`patching_filter_lesson`: noise-free tracking of the plan, ``I = I0``."""
+
+    kp: float
+    kv: float
+    #: ``KV/KP``: the lag of the double-integrator patch for signals slow against the loop [s].
+    predicted_lag: float
+    #: Time by which the double-integrator patch's ``theta`` crosses half-way after the plan does [s]
+    #: (NaN if it does not reach half-way by ``tf``).
+    measured_lag: float
+    #: ``theta(tf) - thetaf`` and ``omega(tf) - omegaf`` of the double-integrator patch.
+    di_final_state_error: float
+    di_final_rate_error: float
+    #: ``max |theta - theta*|`` of the control-law inversion patch.
+    cli_max_tracking_error: float
+    time: Array
+    plan_angle: Array
+    di_angle: Array
+    cli_angle: Array
+
+
+def patching_filter_values(
+    kp: float | None = None, kv: float | None = None, *, scenario: Scenario | None = None
+) -> PatchingFilterLesson:
+    """How the double-integrator patch lags the plan and the inversion patch tracks it, for gains KP, KV.
+
+    Both responses are :func:`ctrlkit.nominal_response` (``control.forced_response``, no noise, ``I = I0``).
+
+    Parameters
+    ----------
+    kp, kv : float, optional
+        The P+V gains; by default the scenario's (the paper's design).
+    scenario : Scenario, optional
+        The manoeuvre and time grid; :class:`ctrlkit.Scenario` () by default.
+
+    Returns
+    -------
+    PatchingFilterLesson
+
+    Examples
+    --------
+    With the paper's gains the plain patch trails the plan by about KV/KP = 0.128 s:
+
+    >>> lesson = patching_filter_values()
+    >>> round(lesson.predicted_lag, 3), round(lesson.measured_lag, 3)
+    (0.128, 0.131)
+    """
+    from ctrlkit.filters import nominal_response
+
+    base = Scenario() if scenario is None else scenario
+    gains = base.gains
+    sc = base.replace(kp=gains[0] if kp is None else kp, kv=gains[1] if kv is None else kv)
+    kp, kv = sc.gains
+    time = sc.start_time + sc.step * np.arange(sc.steps + 1)
+    plan = sc.plan.angle(time)
+    di = nominal_response("di_patch", sc)
+    cli = nominal_response("cli_patch", sc)
+    half = 0.5 * (sc.theta0 + sc.thetaf)
+    lag = _crossing(time, di.outputs[0], half) - _crossing(time, plan, half)
+    return PatchingFilterLesson(
+        kp=kp,
+        kv=kv,
+        predicted_lag=kv / kp,
+        measured_lag=lag,
+        di_final_state_error=float(di.outputs[0, -1] - sc.thetaf),
+        di_final_rate_error=float(di.outputs[1, -1] - sc.omegaf),
+        cli_max_tracking_error=float(np.max(np.abs(cli.outputs[0] - plan))),
+        time=time,
+        plan_angle=plan,
+        di_angle=np.asarray(di.outputs[0], dtype=float),
+        cli_angle=np.asarray(cli.outputs[0], dtype=float),
+    )
+
+
+def _crossing(t: Array, y: Array, level: float) -> float:
+    """The first time ``y`` reaches ``level`` (linear between samples), NaN if it never does."""
+    above = np.nonzero((y - level) * np.sign(y[-1] - y[0] or 1.0) >= 0)[0]
+    if above.size == 0:
+        return math.nan
+    k = int(above[0])
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (level - y[k - 1]) * (t[k] - t[k - 1]) / (y[k] - y[k - 1]))
+
+
+def patching_filter_lesson(
+    kp: float | None = None, kv: float | None = None, *, scenario: Scenario | None = None, ax=None
+) -> Figure:
+    """The plan, the double-integrator patch's lagging response and the inversion patch's, for gains KP, KV.
+
+    Parameters are those of :func:`patching_filter_values`; ``ax`` is a sequence of two axes to draw into.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> fig = patching_filter_lesson(280.0, 15.33)
+    >>> len(fig.axes)
+    2
+    """
+    from ctrlkit.plotting import _figure_axes
+
+    v = patching_filter_values(kp, kv, scenario=scenario)
+    fig, (top, bottom) = _figure_axes(ax, 2, (7, 6))
+    top.plot(v.time, v.plan_angle, "k--", label="θ* (the plan)")
+    lag = "does not reach half-way" if math.isnan(v.measured_lag) else f"lag {v.measured_lag:.3f} s"
+    top.plot(v.time, v.di_angle, label=f"double-integrator patch: {lag}")
+    top.plot(v.time, v.cli_angle, label="control-law inversion patch")
+    bottom.plot(v.time, v.di_angle - v.plan_angle, label="double-integrator patch")
+    bottom.plot(v.time, v.cli_angle - v.plan_angle, label="control-law inversion patch")
+    top.set_ylabel("θ(t)")
+    bottom.set_ylabel("θ(t) − θ*(t)")
+    bottom.set_xlabel("time t [s]")
+    top.set_title(f"KP = {v.kp:.4g}, KV = {v.kv:.4g}: predicted lag KV/KP = {v.predicted_lag:.3f} s")
+    for axis in (top, bottom):
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize="small")
+    return fig
+
+
+# ------------------------------------------------------------------------------------- the panel
+
+
+def interact(callback: Callable[..., Figure], /, **sliders: tuple[float, ...]):
+    """Put a lesson's callback on sliders, or draw its default values where no one can move them.
+
+    Parameters
+    ----------
+    callback : callable
+        A lesson's figure function, such as :func:`gain_design_lesson`.
+    **sliders : tuple
+        For each keyword argument of ``callback`` to put on a slider, ``(min, max, step)`` or
+        ``(min, max, step, value)``. The slider starts at the callback's default for that argument, or at
+        ``value`` where the default is None.
+
+    Returns
+    -------
+    ipywidgets.interactive or matplotlib.figure.Figure
+        The slider panel; or, when ipywidgets is not installed or ``CTRLKIT_STATIC`` is set (no one is
+        there to move a slider, as under the tests and the docs build), the figure of the default values.
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ["CTRLKIT_STATIC"] = "1"
+    >>> fig = interact(gain_design_lesson, damping_ratio=(0.3, 0.95, 0.05))
+    >>> fig.axes[0].get_title()
+    'ξ = 0.7, ts = 0.6 s → KP = 119.95, KV = 15.33'
+    >>> del os.environ["CTRLKIT_STATIC"]
+    """
+    import inspect
+
+    parameters = inspect.signature(callback).parameters
+    for name, spec in sliders.items():
+        if name not in parameters:
+            raise TypeError(f"interact: {callback.__name__}() has no argument {name!r} to put on a slider")
+        if not (isinstance(spec, tuple) and len(spec) in (3, 4)):
+            raise ValueError(
+                f"interact: {name}={spec!r}; expected (min, max, step) or (min, max, step, value)"
+            )
+    static = bool(os.environ.get("CTRLKIT_STATIC"))
+    if not static:
+        try:
+            import ipywidgets
+        except ImportError:
+            static = True
+    if static:
+        return callback()
+
+    import matplotlib.pyplot as plt
+    from IPython.display import display
+
+    widgets = {}
+    for name, (low, high, step, *value) in sliders.items():
+        default = parameters[name].default
+        start = (
+            default if default not in (None, inspect.Parameter.empty) else (value or [(low + high) / 2])[0]
+        )
+        widgets[name] = ipywidgets.FloatSlider(
+            value=start, min=low, max=high, step=step, description=name, continuous_update=False
+        )
+
+    def show(**values):
+        fig = callback(**values)
+        display(fig)
+        plt.close(fig)  # shown once, by display, and not again by the inline backend
+
+    return ipywidgets.interact(show, **widgets)

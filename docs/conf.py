@@ -1,0 +1,76 @@
+"""Sphinx configuration of the ctrlkit documentation.
+
+Build (from the repository's root, with the ``[docs]`` extra installed)::
+
+    python -m sphinx -W --keep-going -b html docs docs/_build/html
+
+The build generates pages from the code (the API reference, the paper's reproduction, the command line's
+help, the executed notebooks): see ``_ext/ctrlkit_docs.py``. It needs no network: the intersphinx inventories
+are compiled from ``_inventories/*.txt``.
+"""
+
+import os
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+sys.path.insert(0, str(DOCS.parent))
+sys.path.insert(0, str(DOCS / "_ext"))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import ctrlkit_docs  # noqa: E402
+
+import ctrlkit  # noqa: E402
+
+project = "ctrlkit"
+author = "the ctrlkit developers"
+copyright = "the ctrlkit developers, BSD-3-Clause"
+release = version = ctrlkit.__version__
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.intersphinx",
+    "sphinx.ext.mathjax",
+    "numpydoc",
+    "myst_nb",
+    "ctrlkit_docs",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
+exclude_patterns = ["_build", "_inventories", "_generated", "**.ipynb_checkpoints", "README.md"]
+templates_path = ["_templates"]
+
+# --- API reference: one autosummary page per public module, written by ctrlkit_docs from __all__
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"member-order": "bysource"}
+autodoc_typehints = "signature"
+autodoc_type_aliases = {
+    "ct.TransferFunction": "control.TransferFunction",
+    "ct.StateSpace": "control.StateSpace",
+    "ct.TimeResponseData": "control.TimeResponseData",
+}
+numpydoc_show_class_members = False  # the class template lists the members itself
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+
+# --- intersphinx, offline: inventories compiled at build time from _inventories/*.txt
+intersphinx_mapping = {
+    name: (url, str(path)) for name, (url, path) in ctrlkit_docs.compile_inventories().items()
+}
+
+# --- notebooks: ctrlkit_docs runs them (in notebooks/, fast mode) before the build; myst-nb renders
+nb_execution_mode = "off"
+nb_execution_raise_on_error = True
+myst_enable_extensions = ["dollarmath", "amsmath"]
+suppress_warnings = ["mystnb.unknown_mime_type"]
+
+# --- HTML
+html_theme = "pydata_sphinx_theme"
+html_title = f"ctrlkit {release}"
+html_theme_options = {
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+}
+html_static_path: list[str] = []
