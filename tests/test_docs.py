@@ -1,0 +1,107 @@
+"""The documentation builds without a warning, and its API reference has every public name.
+
+Like python-control's ``doc/test_sphinxdocs.py``, but against the built site: the names are read from the
+site's own ``objects.inv``, so a name is there only if Sphinx documented it. The public names are taken
+from the code (``ctrlkit.__all__``; each public module's ``__all__``, or the public functions and classes it
+defines), not from the docs' generator.
+"""
+
+import importlib
+import inspect
+import pkgutil
+import subprocess
+import sys
+import zlib
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("sphinx")
+pytest.importorskip("myst_nb")
+pytest.importorskip("numpydoc")
+pytest.importorskip("pydata_sphinx_theme")
+
+import ctrlkit
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow  # the build runs the paper's comparison and every notebook: about a minute
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    out = tmp_path_factory.mktemp("html")
+    build = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", "docs", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    return out, build
+
+
+def test_the_site_builds_without_warnings(site):
+    out, build = site
+    warnings = [line for line in build.stderr.splitlines() if "WARNING" in line and "IPKernelApp" not in line]
+    assert build.returncode == 0 and not warnings, build.stderr[-5000:]
+    assert (out / "index.html").is_file()
+
+
+def test_every_page_is_linked_and_the_notebooks_show_figures(site):
+    out, _ = site
+    # an unlisted page would be a warning ("document isn't included in any toctree"); check the top ones
+    index = (out / "index.html").read_text(encoding="utf-8")
+    pages = ("getting_started.html", "guide/index.html", "paper.html", "notebooks.html", "api/index.html")
+    for page in pages:
+        assert f'href="{page}' in index, page
+    for notebook in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        html = (out / "notebooks" / f"{notebook.stem}.html").read_text(encoding="utf-8")
+        assert "<img" in html, f"{notebook.name} is rendered without a figure"
+    paper = (out / "paper.html").read_text(encoding="utf-8")
+    assert "cells reproduce" in paper and "figure2.png" in paper
+
+
+def _inventory_names(path: Path) -> set[str]:
+    data = path.read_bytes()
+    for _ in range(4):  # the four header lines of a v2 inventory
+        _, _, data = data.partition(b"\n")
+    return {line.split(" ", 1)[0] for line in zlib.decompress(data).decode("utf-8").splitlines()}
+
+
+def public_modules():
+    for info in pkgutil.walk_packages(ctrlkit.__path__, "ctrlkit."):
+        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
+            yield importlib.import_module(info.name)
+
+
+def public_names(module):
+    if hasattr(module, "__all__"):
+        return list(module.__all__)
+    return [
+        n
+        for n, obj in vars(module).items()
+        if not n.startswith("_")
+        and (inspect.isfunction(obj) or inspect.isclass(obj))
+        and obj.__module__ == module.__name__
+    ]
+
+
+def test_every_public_name_is_in_the_api_reference(site):
+    out, _ = site
+    documented = _inventory_names(out / "objects.inv")
+    missing = []
+    for name in ctrlkit.__all__:
+        obj = getattr(ctrlkit, name)
+        target = obj.__name__ if inspect.ismodule(obj) else f"ctrlkit.{name}"
+        if target not in documented:
+            missing.append(target)
+    for module in public_modules():
+        for name in public_names(module):
+            obj = getattr(module, name)
+            # a name that ctrlkit re-exports is documented once, as ctrlkit.<name>
+            reexported = name in ctrlkit.__all__ and getattr(ctrlkit, name) is obj
+            target = f"ctrlkit.{name}" if reexported else f"{module.__name__}.{name}"
+            if target not in documented:
+                missing.append(target)
+    assert not missing, f"not in the API reference: {missing}"
+    assert len(documented) > len(ctrlkit.__all__)  # the test reads a real inventory
