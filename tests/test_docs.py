@@ -16,11 +16,6 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("sphinx")
-pytest.importorskip("myst_nb")
-pytest.importorskip("numpydoc")
-pytest.importorskip("pydata_sphinx_theme")
-
 import ctrlkit
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,6 +24,8 @@ pytestmark = pytest.mark.slow  # the build runs the paper's comparison and every
 
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
+    for module in ("sphinx", "myst_nb", "numpydoc", "pydata_sphinx_theme"):
+        pytest.importorskip(module, reason="the [docs] extra is not installed")
     out = tmp_path_factory.mktemp("html")
     build = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", "docs", str(out)],
@@ -69,9 +66,13 @@ def _inventory_names(path: Path) -> set[str]:
 
 
 def public_modules():
-    for info in pkgutil.walk_packages(ctrlkit.__path__, "ctrlkit."):
-        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
-            yield importlib.import_module(info.name)
+    """ctrlkit, then its public modules and packages, shorter import paths first."""
+    found = [
+        info.name
+        for info in pkgutil.walk_packages(ctrlkit.__path__, "ctrlkit.")
+        if not any(part.startswith("_") for part in info.name.split(".")[1:])
+    ]
+    return [ctrlkit] + [importlib.import_module(n) for n in sorted(found, key=lambda n: (n.count("."), n))]
 
 
 def public_names(module):
@@ -89,19 +90,18 @@ def public_names(module):
 def test_every_public_name_is_in_the_api_reference(site):
     out, _ = site
     documented = _inventory_names(out / "objects.inv")
+    modules = public_modules()
     missing = []
-    for name in ctrlkit.__all__:
-        obj = getattr(ctrlkit, name)
-        target = obj.__name__ if inspect.ismodule(obj) else f"ctrlkit.{name}"
-        if target not in documented:
-            missing.append(target)
-    for module in public_modules():
+    for module in modules:
         for name in public_names(module):
             obj = getattr(module, name)
-            # a name that ctrlkit re-exports is documented once, as ctrlkit.<name>
-            reexported = name in ctrlkit.__all__ and getattr(ctrlkit, name) is obj
-            target = f"ctrlkit.{name}" if reexported else f"{module.__name__}.{name}"
+            if inspect.ismodule(obj):
+                target = obj.__name__
+            else:
+                # a re-exported name is documented once, at its shortest import path (ctrlkit.<name> first)
+                home = next(m for m in modules if name in public_names(m) and getattr(m, name, None) is obj)
+                target = f"{home.__name__}.{name}"
             if target not in documented:
                 missing.append(target)
     assert not missing, f"not in the API reference: {missing}"
-    assert len(documented) > len(ctrlkit.__all__)  # the test reads a real inventory
+    assert {f"ctrlkit.{n}" for n in ("compare", "Scenario", "lessons.gain_design_lesson")} <= documented

@@ -6,7 +6,8 @@ At ``config-inited`` (before Sphinx looks for source files) this writes, under f
   name has no component starting with ``_``), listing the module's public names -- its ``__all__``, or, for a
   module without one, the functions and classes it defines whose names do not start with ``_``. The page of
   ``ctrlkit`` itself lists ``ctrlkit.__all__``, grouped by the public module each name comes from. A name
-  that ``ctrlkit`` re-exports is documented once, as ``ctrlkit.<name>``; the module page links to it.
+  that ``ctrlkit`` or a package re-exports is documented once, at its shortest import path (``canonical``);
+  the other pages link to it.
 - ``_generated/reproduction/``: what ``ctrlkit reproduce`` writes (``report.md``, ``figure2.png``, ...), and
   its printed Table 3, for the paper page.
 - ``_generated/cli.md``: the ``--help`` of the command line and of each sub-command.
@@ -44,7 +45,7 @@ INVENTORIES = DOCS / "_inventories"
 
 
 def public_modules() -> list[str]:
-    """Every public module and package of ctrlkit, ``ctrlkit`` first."""
+    """Every public module and package of ctrlkit: ``ctrlkit``, then shorter import paths first."""
     import ctrlkit
 
     names = ["ctrlkit"]
@@ -53,7 +54,7 @@ def public_modules() -> list[str]:
         if any(p.startswith("_") for p in parts):
             continue
         names.append(info.name)
-    return names
+    return ["ctrlkit", *sorted(names[1:], key=lambda m: (m.count("."), m))]
 
 
 def _raise(name: str) -> None:
@@ -71,6 +72,16 @@ def public_names(module: types.ModuleType) -> list[str]:
         and (inspect.isfunction(obj) or inspect.isclass(obj))
         and obj.__module__ == module.__name__
     )
+
+
+def canonical(modules: dict[str, types.ModuleType], name: str, obj) -> str:
+    """Where a public name is documented: the first public module, in ``modules``' order (``ctrlkit``,
+    then shorter paths first), whose public names give ``obj`` under ``name``. So a name that ``ctrlkit``
+    (or a package) re-exports is documented once, at its shortest import path, and linked from the rest."""
+    for modname, mod in modules.items():
+        if name in public_names(mod) and getattr(mod, name, None) is obj:
+            return modname
+    raise LookupError(f"{name} is in no public module's public names")
 
 
 def _first_line(module: types.ModuleType) -> str:
@@ -150,10 +161,13 @@ def write_api_pages() -> list[str]:
         if modname == "ctrlkit":
             continue
         names = public_names(mod)
-        here = [n for n in names if not (n in reexported and reexported[n] is getattr(mod, n, None))]
-        linked = [n for n in names if n not in here]
+        objects = {n: getattr(mod, n) for n in names}
+        here = [n for n in names if canonical(modules, n, objects[n]) == modname]
+        submods = [n for n in names if n not in here and isinstance(objects[n], types.ModuleType)]
+        linked = [n for n in names if n not in here and n not in submods]
         # ``ctrlkit.simulate`` is both a module and the function ck.simulate: the function keeps the name
-        shadowed = getattr(ctrlkit, modname.rsplit(".", 1)[1], mod) is not mod and modname.count(".") == 1
+        parent, _, leaf = modname.rpartition(".")
+        shadowed = getattr(modules.get(parent), leaf, mod) is not mod
         index = "   :no-index:\n" if shadowed else ""
         text = [
             _rst_title(f"``{modname}``"),
@@ -163,10 +177,13 @@ def write_api_pages() -> list[str]:
         if here:
             text.append(_autosummary(sorted(here, key=str.lower), toctree=True))
         if linked:
-            text.append(
-                "Also defined here and documented as part of :mod:`ctrlkit`, which re-exports them:\n"
-            )
-            text.append(_autosummary([f"~ctrlkit.{n}" for n in sorted(linked, key=str.lower)], toctree=False))
+            text.append("Also here, and documented where a shorter import path exports them:\n")
+            targets = [f"~{canonical(modules, n, objects[n])}.{n}" for n in sorted(linked, key=str.lower)]
+            text.append(_autosummary(targets, toctree=False))
+        for n in submods:
+            sub = objects[n].__name__
+            page = f":doc:`{sub} <{sub}>`" if sub in modules else f"``{sub}``"
+            text.append(f"- ``{n}``: the module {page}")
         if not names:
             text.append("This module has no public names.\n")
         (API / f"{modname}.rst").write_text("\n".join(text) + "\n", encoding="utf-8")
@@ -203,9 +220,10 @@ def write_rigid_body() -> None:
         )
     else:
         doc = inspect.getdoc(mod) or ""
+        modules = {m: importlib.import_module(m) for m in public_modules()}
         names = public_names(mod)
-        lines = [doc, "", "Its public names ({mod}`ctrlkit.rigid_body`):", ""]
-        lines += [f"- {{py:obj}}`~ctrlkit.rigid_body.{n}`" for n in names]
+        lines = [doc, "", "Its public names (the package's page: {mod}`ctrlkit.rigid_body`):", ""]
+        lines += [f"- {{py:obj}}`~{canonical(modules, n, getattr(mod, n))}.{n}`" for n in names]
         text = "\n".join(lines) + "\n"
     (GENERATED / "rigid_body.md").write_text(text, encoding="utf-8")
 
