@@ -339,6 +339,33 @@ def _on_config_inited(app, config) -> None:
     execute_notebooks()
 
 
+def _data_docstring(app, what, name, obj, options, lines) -> None:
+    """A constant re-exported by ``ctrlkit`` (``ctrlkit.METHODS``) has its ``#:`` comment in the module that
+    defines it, where autodoc does not look: it would show the docstring of ``tuple``. Use the comment."""
+    if what not in ("data", "attribute") or not name.startswith("ctrlkit.") or isinstance(obj, type):
+        return
+    own = [line.strip() for line in lines if line.strip()]
+    typedoc = inspect.getdoc(type(obj)) or ""
+    if own and not typedoc.startswith(own[0]):
+        return  # it has a docstring of its own
+    from sphinx.pycode import ModuleAnalyzer
+
+    leaf = name.rsplit(".", 1)[1]
+    for modname in public_modules()[1:]:
+        mod = importlib.import_module(modname)
+        if getattr(mod, leaf, None) is obj and leaf in public_names(mod):
+            comment = ModuleAnalyzer.for_module(modname).find_attr_docs().get(("", leaf))
+            if comment:
+                lines[:] = [*comment, f"(Defined in :doc:`{modname} </api/_modules/{modname}>`.)", ""]
+                return
+
+
 def setup(app):
+    # autosummary's one-line summaries stop at the first period: not at these
+    from sphinx.ext import autosummary
+
+    known = autosummary.WELL_KNOWN_ABBREVIATIONS
+    autosummary.WELL_KNOWN_ABBREVIATIONS = (*known, "sec.", "eq.", "eqs.", "Fig.")
     app.connect("config-inited", _on_config_inited)
+    app.connect("autodoc-process-docstring", _data_docstring, priority=100)  # before numpydoc's
     return {"parallel_read_safe": True, "parallel_write_safe": True}
