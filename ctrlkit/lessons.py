@@ -321,9 +321,11 @@ def interact(callback: Callable[..., Figure], /, **sliders: tuple[float, ...]):
 
     Returns
     -------
-    ipywidgets.interactive or matplotlib.figure.Figure
-        The slider panel; or, when ipywidgets is not installed or ``CTRLKIT_STATIC`` is set (no one is
-        there to move a slider, as under the tests and the docs build), the figure of the default values.
+    callable or matplotlib.figure.Figure
+        What ``ipywidgets.interact`` returns (the wrapped callback, with the slider panel as its
+        ``.widget``), shown in the notebook; or, when ipywidgets is not installed or ``CTRLKIT_STATIC`` is
+        set (no one is there to move a slider, as under the tests and the docs build), the figure of the
+        default values.
 
     Examples
     --------

@@ -50,6 +50,7 @@ autodoc_type_aliases = {
     "ct.TransferFunction": "control.TransferFunction",
     "ct.StateSpace": "control.StateSpace",
     "ct.TimeResponseData": "control.TimeResponseData",
+    "Figure": "matplotlib.figure.Figure",
 }
 numpydoc_show_class_members = False  # the class template lists the members itself
 numpydoc_class_members_toctree = False

@@ -360,6 +360,27 @@ def _data_docstring(app, what, name, obj, options, lines) -> None:
                 return
 
 
+def _reexported_reference(app, env, node, contnode):
+    """Resolve a Python reference that names a re-exported object by a path where it is not documented:
+    ``compare`` in the docstring of ``ctrlkit.montecarlo`` (documented as ``ctrlkit.compare``), or
+    ``ctrlkit.montecarlo.compare``. Each name is documented once, at its shortest import path."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node["reftarget"].lstrip("~.")
+    tries = [f"ctrlkit.{target}"]
+    if target.startswith("ctrlkit.") and target.count(".") >= 2:
+        parts = target.split(".")
+        tries += [".".join(["ctrlkit", *parts[k:]]) for k in range(2, len(parts))]
+    domain = env.domains["py"]
+    for candidate in tries:
+        found = domain.resolve_xref(
+            env, node["refdoc"], app.builder, node["reftype"], candidate, node, contnode
+        )
+        if found is not None:
+            return found
+    return None
+
+
 def setup(app):
     # autosummary's one-line summaries stop at the first period: not at these
     from sphinx.ext import autosummary
@@ -368,4 +389,5 @@ def setup(app):
     autosummary.WELL_KNOWN_ABBREVIATIONS = (*known, "sec.", "eq.", "eqs.", "Fig.")
     app.connect("config-inited", _on_config_inited)
     app.connect("autodoc-process-docstring", _data_docstring, priority=100)  # before numpydoc's
+    app.connect("missing-reference", _reexported_reference)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
