@@ -4,7 +4,7 @@ The public surface is what this module exports; everything in a module whose nam
 underscore is private.
 """
 
-from ctrlkit import paper, plotting, rigid_body
+from ctrlkit import lessons, paper, plotting, rigid_body
 from ctrlkit._executors import dask_executor
 from ctrlkit._plant import DoubleIntegratorPlant, Plant, StepSizeWarning, plant_for
 from ctrlkit._stats import MethodStatistics, Moments
@@ -95,6 +95,7 @@ __all__ = [
     "design_pv",
     "double_integrator",
     "double_integrator_filter",
+    "lessons",
     "make_controller",
     "min_energy_plan",
     "nominal_response",
