@@ -362,9 +362,10 @@ def check_step(scenario: Scenario, controllers) -> None:
             if stable > 0
             else "no step is: check the gains and the inertia"
         )
+        grows = f"grows by {growth:.3g} per step" if np.isfinite(growth) else "overflows within a step"
         raise ValueError(
             f"step={h!r} is outside {how} for method {name!r}{also}: its loop I*s^2 + KV*s + KP "
-            f"(KP={kp:.6g}, KV={kv:.6g}) at inertia I={worst:.4g} grows by {growth:.3g} per step; {fix}"
+            f"(KP={kp:.6g}, KV={kv:.6g}) at inertia I={worst:.4g} {grows}; {fix}"
         )
     if coarse:
         safe = min(c[2] for c in coarse)

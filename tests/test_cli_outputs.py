@@ -93,13 +93,14 @@ def test_a_failing_output_writes_none_of_them(tmp_path, monkeypatch, capsys):
 
 
 def test_warnings_are_one_line_per_cause(capsys):
-    # KP = 1e9 with h = 0.01: RK4 unstable for both P+V-fed methods; one cause, one line
-    argv = ["compare", "--trials", "10", "--kp", "1e9", "--kv", "1", "--methods", "pv,di_patch,open_loop"]
+    # h = 0.05 is stable for the P+V loop (KP = 119.95, KV = 15.33) but misplaces its eigenvalues by ~1e-3:
+    # one cause (the step) shared by both P+V-fed methods, so one line; open loop has no loop to warn about
+    argv = ["compare", "--trials", "10", "--step", "0.05", "--methods", "pv,di_patch,open_loop"]
     assert cli.main([*argv, "--quiet"]) == 0
     err = capsys.readouterr().err.splitlines()
     warned = [line for line in err if line.startswith("ctrlkit: warning: ")]
     assert len(warned) == 1, err
-    assert "'pv' diverged" in warned[0] and "(the same for 'di_patch')" in warned[0]
+    assert "'pv'" in warned[0] and "'di_patch'" in warned[0] and "open_loop" not in warned[0]
     assert ".py" not in warned[0]
 
 

@@ -330,7 +330,7 @@ def test_check_step():
     with pytest.raises(ValueError, match=r"step=0.25 is outside RK4's stability region for di_patch_tuned"):
         PLANT.check_step(RigidBodyScenario(step=0.25), ["di_patch_tuned"])
     PLANT.check_step(RigidBodyScenario(step=0.25), ["open_loop", "rtoc"])
-    with pytest.warns(ck.rigid_body._interface.StepSizeWarning, match="pv"):
+    with pytest.warns(ck.StepSizeWarning, match="pv"):
         PLANT.check_step(RigidBodyScenario(step=0.05), ["pv"])
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -50,7 +50,7 @@ def test_compare_argument_errors(tmp_path):
         ck.compare(["pv", "pv"], sc)
     with pytest.raises(ValueError, match=r"unknown method 'lqr'; valid methods are pv, open_loop, rtoc"):
         ck.compare(["lqr"], sc)
-    with pytest.raises(TypeError, match="scenario must be a Scenario, got dict"):
+    with pytest.raises(TypeError, match="scenario must be a Scenario or RigidBodyScenario, got dict"):
         ck.compare(["pv"], {"trials": 10})
     with pytest.raises(TypeError, match="colour"):
         ck.compare(["pv"], sc, colour="red")
@@ -223,8 +223,11 @@ def test_fuzz_cli(command, options, junk, capsys):
     err = capsys.readouterr().err
     assert status in (0, 2), (argv, err)
     assert "Traceback" not in err
-    if status == 2:
-        assert err.strip().count("\n") == 0, err
+    if status == 2:  # the error is one line (notes such as "KP given, KV designed" may come before it)
+        errors = [
+            line for line in err.splitlines() if not line.startswith(("ctrlkit: note:", "ctrlkit: warning:"))
+        ]
+        assert len(errors) == 1, err
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=FUZZ_CHECKS)

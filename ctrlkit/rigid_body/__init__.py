@@ -3,7 +3,7 @@
 The python-control view (:mod:`ctrlkit.rigid_body.nlsys`) imports python-control when it is called.
 """
 
-from ctrlkit.rigid_body._interface import StepSizeWarning
+from ctrlkit._engine import StepSizeWarning
 from ctrlkit.rigid_body.controllers import (
     METHODS,
     PV,

@@ -31,8 +31,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ctrlkit._engine import RNG_BLOCK, Run, StepSizeWarning, block_generator, block_sizes
+from ctrlkit._plant import Plant
 from ctrlkit.rigid_body import _fast as f
-from ctrlkit.rigid_body._interface import Plant, Run, StepSizeWarning
 from ctrlkit.rigid_body.controllers import METHODS, RigidBodyController, make_controller
 from ctrlkit.rigid_body.kinematics import rotvec_to_dcm
 from ctrlkit.rigid_body.scenario import RigidBodyScenario
@@ -51,8 +52,6 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: Trials per random-number block (as for every plant).
-RNG_BLOCK = 1024
 #: The per-trial figures of merit; the first three are the Table-3 rows.
 METRICS = (
     "final_attitude_error",
@@ -71,14 +70,7 @@ DIVERGENCE_FACTOR = 100.0
 ACCURACY = 5e-5
 
 
-def block_sizes(trials: int) -> list[int]:
-    """The sizes of the random-number blocks that ``trials`` trials fall into."""
-    full, rest = divmod(trials, RNG_BLOCK)
-    return [RNG_BLOCK] * full + ([rest] if rest else [])
-
-
-def _generator(seed: int, block: int) -> np.random.Generator:
-    return np.random.Generator(np.random.SFC64(np.random.SeedSequence(seed, spawn_key=(block,))))
+_generator = block_generator
 
 
 @dataclass(frozen=True)
