@@ -225,7 +225,9 @@ def test_fuzz_cli(command, options, junk, capsys):
     assert "Traceback" not in err
     if status == 2:  # the error is one line (notes such as "KP given, KV designed" may come before it)
         errors = [
-            line for line in err.splitlines() if not line.startswith(("ctrlkit: note:", "ctrlkit: warning:"))
+            line
+            for line in err.strip().split("\n")
+            if not line.startswith(("ctrlkit: note:", "ctrlkit: warning:"))
         ]
         assert len(errors) == 1, err
 
