@@ -72,7 +72,7 @@ def test_to_dict_is_json_safe_and_round_trips():
         ({"settling_time": 0}, "settling_time"),
         ({"update": "fast"}, "update"),
         ({"rtoc_solver": "qr"}, "rtoc_solver"),
-        ({"plan": "optimal"}, "plan must be one of 'eigenaxis'"),
+        ({"plan": "lqr"}, "plan must be one of 'eigenaxis', 'optimal'"),
         ({"replan_interval": 0.015}, "replan_interval"),
         ({"transport_feedforward": "yes"}, "transport_feedforward"),
     ],

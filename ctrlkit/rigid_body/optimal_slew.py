@@ -19,6 +19,7 @@ The rates are in body components, as in the plant.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -77,6 +78,11 @@ class OptimalSlew:
         ``1/2 integral |tau|^2 dt`` of :meth:`torque` (Gauss-Legendre, exact for the interpolant).
     terminal_cost : float
         ``w/2 (|sigma_BF(tf)|^2 + |omega(tf) - ratef|^2)`` for a free end point, else 0.
+    transport_feedforward : bool
+        True (as solved): :meth:`torque` is the optimal torque ``tau* = J omega*' + omega* x J omega*``.
+        False (from :meth:`without_transport`): the transport-theorem term ``omega* x J omega*`` is dropped,
+        ``torque = J omega*'``; the path (attitude, rate, acceleration) is the same and ``cost`` is that of
+        the truncated torque, as for :class:`~ctrlkit.rigid_body.plan.EigenaxisPlan`.
     residual : float
         solve_bvp's largest relative collocation residual over the mesh (below ``tol`` on success).
     boundary_residual : float
@@ -115,6 +121,7 @@ class OptimalSlew:
     _J: Array = field(repr=False, compare=False)
     _Jinv: Array = field(repr=False, compare=False)
     _C_FN: Array = field(repr=False, compare=False)
+    transport_feedforward: bool = True
 
     @property
     def horizon(self) -> float:
@@ -175,9 +182,41 @@ class OptimalSlew:
         return y[3:6].T.reshape((*shape, 3))
 
     def torque(self, t: ArrayLike) -> Array:
-        """``tau = -J^-1 lambda_omega`` in R-components, shape ``np.shape(t) + (3,)``."""
+        """``tau = -J^-1 lambda_omega`` in R-components, shape ``np.shape(t) + (3,)``.
+
+        Without the transport term (:meth:`without_transport`), ``tau - omega x J omega = J omega'``.
+        """
         y, shape = self._y(t)
-        return _gen.torque(y, self._Jinv).T.reshape((*shape, 3))
+        tau = _gen.torque(y, self._Jinv).T
+        if not self.transport_feedforward:
+            omega = y[3:6].T
+            tau = tau - np.cross(omega, omega @ self._J.T)
+        return tau.reshape((*shape, 3))
+
+    def without_transport(self) -> OptimalSlew:
+        r"""The same plan with the transport-theorem term dropped from its torque (``transport_feedforward``).
+
+        The optimal torque splits as ``tau* = J omega*' + omega* x J omega*`` (Euler's equation along the
+        optimal path); this returns the plan whose :meth:`torque` is ``J omega*'`` alone (what
+        ``RigidBodyScenario(plan="optimal", transport_feedforward=False)`` flies), with ``cost`` that of the
+        truncated torque. Attitude, rate, acceleration and costates are unchanged.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> slew = optimal_slew((0, 0, 0), np.tan(0.25) * np.ones(3) / np.sqrt(3))
+        >>> bare = slew.without_transport()
+        >>> t = np.linspace(0.0, 1.0, 5)
+        >>> bool(np.allclose(bare.torque(t), slew.acceleration(t) @ slew.inertia))
+        True
+        >>> round(bare.cost, 4)  # the truncated torque's; the optimum's is 14.1831 (and it flies the slew)
+        14.476
+        """
+        if not self.transport_feedforward:
+            return self
+        bare = dataclasses.replace(self, transport_feedforward=False, cost=0.0)
+        object.__setattr__(bare, "cost", _cost(self._solution.x, bare.torque))
+        return bare
 
     def acceleration(self, t: ArrayLike) -> Array:
         """``omega' = J^-1 (tau - omega x J omega)`` in R-components, shape ``np.shape(t) + (3,)``."""
@@ -200,6 +239,15 @@ class OptimalSlew:
         """``H* = 1/2|tau|^2 + lambda^T f`` along the solution: constant for an extremal, ``np.shape(t)``."""
         y, shape = self._y(t)
         return _gen.hamiltonian(y, self._J, self._Jinv)[0].reshape(shape)
+
+
+def _cost(mesh: Array, torque: Any) -> float:
+    """``1/2 integral |torque(t)|^2 dt`` by 4-point Gauss-Legendre on each mesh interval (``torque(t)`` is
+    ``(len(t), 3)``)."""
+    a, b = mesh[:-1], mesh[1:]
+    tq = (a + b)[:, None] / 2 + (b - a)[:, None] / 2 * _GAUSS_X
+    tau = np.reshape(torque(tq.ravel()), (tq.size, 3))
+    return 0.5 * float(np.sum(np.sum(tau * tau, axis=1).reshape(tq.shape) @ _GAUSS_W * (b - a) / 2))
 
 
 def _rate(name: str, value: Any) -> tuple[float, float, float]:
@@ -399,10 +447,7 @@ def optimal_slew(
     if tol < coarse:
         solution, residual = solve(solution.x, solution.y, tol)
 
-    a, b = solution.x[:-1], solution.x[1:]
-    tq = (a + b)[:, None] / 2 + (b - a)[:, None] / 2 * _GAUSS_X
-    tau = _gen.torque(solution.sol(tq.ravel()), Jinv)
-    cost = 0.5 * float(np.sum(np.sum(tau * tau, axis=0).reshape(tq.shape) @ _GAUSS_W * (b - a) / 2))
+    cost = _cost(solution.x, lambda t: _gen.torque(solution.sol(t), Jinv).T)
     ya, yb = solution.y[:, 0], solution.y[:, -1]
     boundary_residual = float(np.max(np.abs(bc(ya, yb))))
     if weight is None:

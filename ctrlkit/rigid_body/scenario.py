@@ -7,6 +7,7 @@ JSON's scenario block and the documentation's tables read them from.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -17,6 +18,7 @@ from numpy.typing import NDArray
 from ctrlkit import _validation as v
 from ctrlkit.optimal import RTOC_SOLVERS
 from ctrlkit.rigid_body import _checks
+from ctrlkit.rigid_body.optimal_slew import OptimalSlew, optimal_slew
 from ctrlkit.rigid_body.plan import EigenaxisPlan
 from ctrlkit.specs import SecondOrderSpec, design_pv
 
@@ -24,8 +26,8 @@ __all__ = ["PLANS", "UPDATE_MODES", "RigidBodyGains", "RigidBodyScenario"]
 
 #: "continuous": controls at every RK4 stage; "zoh": computed at each step's start and held (as one axis).
 UPDATE_MODES = ("continuous", "zoh")
-#: The nominal plans a scenario can fly ("optimal" comes with the true minimum-energy slew).
-PLANS = ("eigenaxis",)
+#: The nominal plans a scenario can fly: the eigenaxis plan, or the true minimum-energy slew (optimal_slew).
+PLANS = ("eigenaxis", "optimal")
 #: The paper's settling rule ts = 4.6/(xi*wn) (ctrlkit.specs.PAPER_SETTLING_RULE).
 SETTLING_RULE = 4.6
 MAX_TRIALS = 10**9
@@ -71,9 +73,12 @@ class RigidBodyScenario:
     det_threshold, update, rtoc_solver, replan_interval
         As in the one-axis scenario.
     transport_feedforward : bool
-        Keep the transport-theorem (``omega x``) terms of the feedforwards.
-    plan : {"eigenaxis"}
-        The nominal plan.
+        Keep the transport-theorem (``omega x``) terms of the feedforwards. For the optimal plan, False drops
+        the ``omega* x J0 omega*`` part of its torque, ``tau* = J0 omega*' + omega* x J0 omega*``
+        (:meth:`~ctrlkit.rigid_body.optimal_slew.OptimalSlew.without_transport`), as for the eigenaxis plan.
+    plan : {"eigenaxis", "optimal"}
+        The nominal plan that open_loop, rtoc's fallback and the patches fly (see :attr:`nominal_plan`):
+        the eigenaxis plan, or the minimum-energy slew for ``J0`` (:func:`ctrlkit.optimal_slew`).
 
     Examples
     --------
@@ -112,7 +117,7 @@ class RigidBodyScenario:
         None, "RTOC re-plan interval, a multiple of step (None: every step)", "s"
     )
     transport_feedforward: bool = _f(True, "keep the transport-theorem (omega x) feedforward terms")
-    plan: str = _f("eigenaxis", "the nominal plan: eigenaxis")
+    plan: str = _f("eigenaxis", "the nominal plan: eigenaxis, or optimal (the minimum-energy slew for J0)")
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -253,11 +258,33 @@ class RigidBodyScenario:
         return RigidBodyGains(K=4.0 * design.kp * J0, P=design.kv * J0, K_tuned=4.0 * self.kp_tuned * J0)
 
     @property
-    def nominal_plan(self) -> EigenaxisPlan:
-        """The nominal plan object that the field :attr:`plan` names (only "eigenaxis" for now).
+    def nominal_plan(self) -> EigenaxisPlan | OptimalSlew:
+        """The nominal plan object that the field :attr:`plan` names.
+
+        ``"eigenaxis"``: an :class:`~ctrlkit.rigid_body.plan.EigenaxisPlan`. ``"optimal"``: the
+        :class:`~ctrlkit.rigid_body.optimal_slew.OptimalSlew` from ``attitude0`` to ``attitudef`` in
+        ``[start_time, final_time]`` for the nominal inertia ``J0`` (rest to rest, fixed end point, default
+        tolerance), without its transport-theorem torque when ``transport_feedforward`` is False. The solve
+        is cached by those fields, so it happens once per process however many controllers, chunks or
+        trials ask (a worker process solves it once, or receives it pickled with its controllers).
 
         (``plan`` is the field, as in ``RigidBodyScenario(plan="optimal")``; the object is this property.)
+
+        Examples
+        --------
+        >>> sc = RigidBodyScenario(plan="optimal")
+        >>> type(sc.nominal_plan).__name__, round(sc.nominal_plan.cost, 4), sc.nominal_plan is sc.nominal_plan
+        ('OptimalSlew', 14.1831, True)
         """
+        if self.plan == "optimal":
+            return _optimal_plan(
+                self.attitude0,
+                self.attitudef,
+                self.start_time,
+                self.final_time,
+                self.inertia,
+                self.transport_feedforward,
+            )
         return EigenaxisPlan(
             sigma0=self.attitude0,
             sigmaf=self.attitudef,
@@ -280,3 +307,18 @@ class RigidBodyScenario:
                 value = [list(x) if isinstance(x, tuple) else x for x in value]
             d[f.name] = value
         return d
+
+
+@functools.lru_cache(maxsize=64)
+def _optimal_plan(
+    attitude0: tuple[float, float, float],
+    attitudef: tuple[float, float, float],
+    t0: float,
+    tf: float,
+    inertia: tuple[tuple[float, float, float], ...],
+    transport_feedforward: bool,
+) -> OptimalSlew:
+    """The scenario's optimal plan, solved once per process for each set of plan-relevant fields."""
+    if not transport_feedforward:
+        return _optimal_plan(attitude0, attitudef, t0, tf, inertia, True).without_transport()
+    return optimal_slew(attitude0, attitudef, t0=t0, tf=tf, inertia=inertia)
