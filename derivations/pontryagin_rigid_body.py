@@ -12,7 +12,11 @@ The problem (../shared/RIGID_BODY.md): minimize J = 1/2 * integral(|tau|**2, t0.
 equations J*omega' = tau - omega x (J*omega) and the MRP kinematics sigma' = 1/4*B(sigma)*omega, with
 B(sigma) = (1 - sigma.sigma)*I + 2*[sigma x] + 2*sigma*sigma^T, from (sigma0, omega0) at t0 either to
 (sigmaf, omegaf) at tf (fixed end point) or with the terminal penalty w/2*(|sigma(tf) - sigmaf|**2 +
-|omega(tf) - omegaf|**2) (free end point). The steps carry the same names as the one-axis derivation
+|omega(tf) - omegaf|**2) (free end point). The problem is stated to ``ctrlkit.symbolic.pontryagin`` (the tool
+users get), which forms the Hamiltonian, solves the stationarity condition, derives the adjoint equations and
+the boundary conditions, and writes the TPBVP (``.boundary_value_expressions()``); this script asserts each
+against its hand form and writes the code. The two closed-form checks (steps 6 and 7) are claims fed to the
+tool's ``.check(...)``. The steps carry the same names as the one-axis derivation
 (pontryagin_double_integrator.py), which the reduction check of step 6 imports.
 
 The inertia tensor enters through its six entries and, independently, the six entries of its inverse
@@ -31,6 +35,9 @@ import sympy as sp
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = ROOT / "ctrlkit" / "_generated" / "rigid_body_slew.py"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT))  # so that it runs from a clone without installing ctrlkit
+
+from ctrlkit.symbolic import pontryagin  # noqa: E402
 
 
 def cross_matrix(v: sp.Matrix) -> sp.Matrix:
@@ -76,25 +83,49 @@ C_dot = sum((sp.diff(C, sigma[i]) * sigma_dot[i] for i in range(3)), sp.zeros(3,
 assert all(sp.cancel(e) == 0 for e in C_dot + cross_matrix(omega) * C), "B(sigma) does not match C(sigma)"
 
 # ----------------------------------------------------------------------------------------------------------
-# Step 1. The Hamiltonian H = F + lambda^T f with the running cost F = |tau|^2/2.
+# Step 1. The problem, stated to ctrlkit.symbolic (the tool users get): the dynamics f, the running cost
+# F = |tau|^2/2, from x0 = (sigma0, omega0) at t0 to the fixed xf = (sigmaf, omegaf) at tf. It forms the
+# Hamiltonian H = F + lambda^T f, its costates named lambda_<state> (lambda_sigma1, ..., lambda_omega3).
+t, t0, tf = sp.symbols("t t_0 t_f", real=True)
+sigma0 = sp.Matrix(sp.symbols("sigma0_1:4", real=True))
+omega0 = sp.Matrix(sp.symbols("omega0_1:4", real=True))
+sigmaf = sp.Matrix(sp.symbols("sigmaf_1:4", real=True))
+omegaf = sp.Matrix(sp.symbols("omegaf_1:4", real=True))
+x0 = sp.Matrix([*sigma0, *omega0])
+xf = sp.Matrix([*sigmaf, *omegaf])
 F = (tau.T * tau)[0] / 2
-H = F + (lam.T * f)[0]
+fixed_problem = pontryagin(
+    f,
+    F,
+    list(x),
+    list(tau),
+    t,
+    initial_state=list(x0),
+    fixed_final_state=list(xf),
+    initial_time=t0,
+    final_time=tf,
+)
+assert fixed_problem.costate == tuple(lam)
+H = fixed_problem.hamiltonian
+assert sp.expand(H - (F + (lam.T * f)[0])) == 0
 
 # ----------------------------------------------------------------------------------------------------------
-# Step 2. Stationarity dH/dtau = 0 and its solution tau(lambda). The Hessian d2H/dtau2 = I is positive
-# definite, so the stationary point is the minimum, and it is unique.
-assert sp.hessian(H, tau) == I3
-stationarity = sp.Matrix([sp.diff(H, u) for u in tau])
-solution = sp.solve(list(stationarity), list(tau), dict=True)
-assert len(solution) == 1
-tau_of_lambda = sp.Matrix([solution[0][u] for u in tau])
+# Step 2. Stationarity dH/dtau = 0 and its solution tau(lambda). The Hessian d2H/dtau2 = I (the
+# Legendre-Clebsch condition) is positive definite, so the stationary point is the minimum, and it is unique.
+assert fixed_problem.legendre_clebsch == I3
+assert [sp.expand(r._expr) for r in fixed_problem.stationarity] == [sp.expand(sp.diff(H, u)) for u in tau]
+tau_of_lambda = sp.Matrix([fixed_problem.control_law[u] for u in tau])
 assert sp.expand(tau_of_lambda + Jinv * lam_omega) == sp.zeros(3, 1)  # tau* = -J^-1 lambda_omega
 H_star = sp.expand(H.subs(dict(zip(tau, tau_of_lambda, strict=True))))  # H minimized over tau
 
 # ----------------------------------------------------------------------------------------------------------
-# Step 3. The adjoint equations lambda' = -dH/dx, on tau = tau(lambda). (dH/dtau = 0 there, so differentiating
-# H before or after substituting tau(lambda) gives the same result; the assert checks it.)
-adjoint = sp.Matrix([-sp.diff(H, xi) for xi in x]).subs(dict(zip(tau, tau_of_lambda, strict=True)))
+# Step 3. The adjoint equations lambda' = -dH/dx, on tau = tau(lambda), from the tool's TPBVP (its rows 7-12;
+# rows 1-6 are the state equations). dH/dtau = 0 there, so differentiating H before or after substituting
+# tau(lambda) gives the same result; the assert checks it.
+fixed_tpbvp = fixed_problem.boundary_value_expressions()
+assert fixed_tpbvp.y == tuple(y)
+state_equations = fixed_tpbvp.rhs[:6, 0]
+adjoint = fixed_tpbvp.rhs[6:, 0]
 assert sp.expand(adjoint + sp.Matrix([sp.diff(H_star, xi) for xi in x])) == sp.zeros(6, 1)
 # In vector form (the assert checks it), with l = lambda_sigma and mu = J^-1 lambda_omega:
 #   lambda_sigma' = [(l . omega) sigma - (sigma . omega) l - (l . sigma) omega - omega x l] / 2
@@ -120,49 +151,65 @@ adjoint_vector_form = sp.Matrix(
     ]
 )
 assert sp.expand(adjoint - adjoint_vector_form) == sp.zeros(6, 1)
-state_equations = f.subs(dict(zip(tau, tau_of_lambda, strict=True)))
 # ... and the state equations are x' = dH*/dlambda: together a Hamiltonian system, so H* is constant along
 # every extremal (the problem is autonomous), a property the tests check on the numerical solution.
+assert sp.expand(state_equations - f.subs(dict(zip(tau, tau_of_lambda, strict=True)))) == sp.zeros(6, 1)
 assert sp.expand(state_equations - sp.Matrix([sp.diff(H_star, li) for li in lam])) == sp.zeros(6, 1)
 
 # ----------------------------------------------------------------------------------------------------------
-# Step 4. The TPBVP: y = (x, lambda), y' = rhs(y), and its Jacobian d rhs / dy for solve_bvp.
-rhs = sp.Matrix([*state_equations, *adjoint])
-rhs_jacobian = rhs.jacobian(y)
+# Step 4. The TPBVP: y = (x, lambda), y' = rhs(y), and its Jacobian d rhs / dy for solve_bvp (the tool's).
+rhs = fixed_tpbvp.rhs
+rhs_jacobian = fixed_tpbvp.jacobian
+assert sp.expand(rhs_jacobian - rhs.jacobian(y)) == sp.zeros(12, 12)
 dH_dt = (sp.Matrix([H_star]).jacobian(y) * rhs)[0]
 assert sp.expand(dH_dt) == 0  # H* is a first integral, whatever J and Jinv
 
 # ----------------------------------------------------------------------------------------------------------
 # Step 5. Boundary conditions. The initial state is given: x(t0) = x0. At tf, the transversality condition
-# of the endpoint Lagrangian E_bar = E + nu^T e is lambda(tf) = dE_bar/dx(tf).
-sigma0 = sp.Matrix(sp.symbols("sigma0_1:4", real=True))
-omega0 = sp.Matrix(sp.symbols("omega0_1:4", real=True))
-sigmaf = sp.Matrix(sp.symbols("sigmaf_1:4", real=True))
-omegaf = sp.Matrix(sp.symbols("omegaf_1:4", real=True))
+# of the endpoint Lagrangian E_bar = E + nu^T e is lambda(tf) = dE_bar/dx(tf). The tool writes the residuals
+# in y(t0) and y(tf) as its symbols ya0..ya11, yb0..yb11; they are renamed ya1..ya12, yb1..yb12 here.
 ya = sp.Matrix(sp.symbols("ya1:13", real=True))  # y(t0)
 yb = sp.Matrix(sp.symbols("yb1:13", real=True))  # y(tf)
-x0 = sp.Matrix([*sigma0, *omega0])
-xf = sp.Matrix([*sigmaf, *omegaf])
+
+
+def _ends(tpbvp) -> dict:
+    return dict(zip((*tpbvp.ya, *tpbvp.yb), (*ya, *yb), strict=True))
+
+
 initial_conditions = ya[:6, 0] - x0
 x_T, lam_T = yb[:6, 0], yb[6:, 0]
 
 # 5a. Fixed end point: E = 0, e = x(tf) - xf = 0. Transversality gives lambda(tf) = nu: six new unknowns for
-# six new equations, so it adds nothing; the end-point constraints close the system, and nu = lambda(tf).
-nu = sp.Matrix(sp.symbols("nu1:7", real=True))
-E_bar_fixed = (nu.T * (x_T - xf))[0]
-transversality_fixed = lam_T - sp.Matrix([sp.diff(E_bar_fixed, xi) for xi in x_T])
-assert transversality_fixed == lam_T - nu
-bc_fixed = sp.Matrix([*initial_conditions, *(x_T - xf)])
+# six new equations, so it adds nothing (the tool lists no transversality condition); the end-point
+# constraints close the system, and nu = lambda(tf).
+assert fixed_problem.transversality == ()
+assert [r.name for r in fixed_problem.final_conditions] == [f"final {xi}" for xi in x]
+bc_fixed = fixed_tpbvp.bc.subs(_ends(fixed_tpbvp), simultaneous=True)
+assert sp.expand(bc_fixed - sp.Matrix([*initial_conditions, *(x_T - xf)])) == sp.zeros(12, 1)
 
 # 5b. Free end point: E = w/2 |x(tf) - xf|^2 and no constraint; transversality lambda(tf) = w (x(tf) - xf)
-# closes the system. The residual is divided by w so that it stays of order one as w grows (the fixed end
-# point is its limit w -> oo: x(tf) - xf = lambda(tf)/w -> 0 for a bounded costate).
+# closes the system. The tool's residual lambda(tf) - w (x(tf) - xf) is divided by -w here so that it stays
+# of order one as w grows (the fixed end point is its limit w -> oo: x(tf) - xf = lambda(tf)/w -> 0 for a
+# bounded costate).
 w = sp.Symbol("w", positive=True)
-E_free = w / 2 * ((x_T - xf).T * (x_T - xf))[0]
-transversality_free = lam_T - sp.Matrix([sp.diff(E_free, xi) for xi in x_T])
+free_problem = pontryagin(
+    f,
+    F,
+    list(x),
+    list(tau),
+    t,
+    terminal_cost=w / 2 * ((x - xf).T * (x - xf))[0],
+    initial_state=list(x0),
+    initial_time=t0,
+    final_time=tf,
+)
+assert [r.name for r in free_problem.transversality] == [f"transversality {li}(tf)" for li in lam]
+free_tpbvp = free_problem.boundary_value_expressions()
+assert sp.expand(free_tpbvp.rhs - rhs) == sp.zeros(12, 1)  # the same canonical equations
+transversality_free = free_tpbvp.bc[6:, 0].subs(_ends(free_tpbvp), simultaneous=True)
 assert sp.expand(transversality_free - (lam_T - w * (x_T - xf))) == sp.zeros(6, 1)
 bc_free = sp.Matrix(
-    [*initial_conditions, *sp.expand(-transversality_free / w)]
+    [*free_tpbvp.bc[:6, 0].subs(_ends(free_tpbvp), simultaneous=True), *sp.expand(-transversality_free / w)]
 )  # (x(tf) - xf) - lambda(tf)/w
 assert all(sp.limit(bc_free[i], w, sp.oo) == bc_fixed[i] for i in range(12))
 bc_fixed_jacobians = (bc_fixed.jacobian(ya), bc_fixed.jacobian(yb))
@@ -172,90 +219,72 @@ bc_free_jacobians = (bc_free.jacobian(ya), bc_free.jacobian(yb))
 # ----------------------------------------------------------------------------------------------------------
 # Step 6. Check: rotation about a principal axis reduces to the double integrator, with its c1..c4.
 # With J = diag(j1, j2, j3), sigma = (tan(theta/4), 0, 0) is a rotation by theta about axis 1 and, since
-# d(4 atan sigma1)/dt = omega1, theta' = omega1 exactly. Take theta(s), omega1(s) and the costates from the
-# one-axis solution for I = j1 with arbitrary c1..c4 (lambda_theta = c1, lambda_omega = -c1 s + c2); the
-# costate of sigma1 follows from lambda_theta by the chain rule, lambda_sigma1 = lambda_theta dtheta/dsigma1
-# = 4 lambda_theta / (1 + sigma1^2). Then all twelve TPBVP equations hold identically (the other components
-# stay zero: the axis is an invariant subspace), and the fixed-end-point conditions for sigma1 = tan(theta/4)
-# are the one-axis conditions, which the double integrator's c1..c4 solve.
-def _residual_along(path: dict, s: sp.Symbol, tan_of: dict) -> sp.Matrix:
-    """y'(s) - rhs(y(s)) for a path y(s) written with tan(phi(s)/4), as rational functions of u = tan(...)."""
-    y_path = sp.Matrix([path.get(yi, 0) for yi in y])
-    residual = y_path.diff(s) - rhs.subs(dict(zip(y, y_path, strict=True)))
-    return residual.subs(tan_of)
+# d(4 atan sigma1)/dt = omega1, theta' = omega1 exactly. Take theta(t), omega1(t) and the costates from the
+# one-axis fixed-end-point solution for I = j1 (lambda_theta = c1, lambda_omega = -c1 (t - t0) + c2, with
+# the double integrator's c1..c4 for any theta0, omega0, thetaf, omegaf, T); the costate of sigma1 follows
+# from lambda_theta by the chain rule, lambda_sigma1 = lambda_theta dtheta/dsigma1 = 4 lambda_theta /
+# (1 + sigma1^2); the other components are zero (the axis is an invariant subspace). The tool's check then
+# finds every condition -- the twelve canonical equations, stationarity and the twelve boundary conditions
+# from (tan(theta0/4) e1, omega0 e1) to (tan(thetaf/4) e1, omegaf e1) -- simplifying to zero.
+def _holds_symbolically(report, what: str) -> None:
+    assert report.holds, f"{what}:\n{report}"
+    assert all(c.method == "symbolic" for c in report.checks), f"{what}: not decided symbolically\n{report}"
 
 
 def check_principal_axis() -> None:
     import pontryagin_double_integrator as di
 
-    j1, j2, j3, u = sp.symbols("j1 j2 j3 u", positive=True)
-    s = di.s
-    theta_s = di.theta_star.subs(di.I, j1)
-    omega_s = di.omega_star.subs(di.I, j1)
-    lambda_theta, lambda_omega = di.c1, -di.c1 * s + di.c2
-    sigma1 = sp.tan(theta_s / 4)
-    path = {
-        sigma[0]: sigma1,
-        omega[0]: omega_s,
-        lam_sigma[0]: 4 * lambda_theta / (1 + sigma1**2),
-        lam_omega[0]: lambda_omega,
-    }
-    inertia = {J[i, k]: (sp.diag(j1, j2, j3)[i, k]) for i in range(3) for k in range(3)}
-    inertia |= {Jinv[i, k]: (sp.diag(1 / j1, 1 / j2, 1 / j3)[i, k]) for i in range(3) for k in range(3)}
-    residual = _residual_along(path, s, {}).subs(inertia)
-    residual = residual.subs(sp.tan(theta_s / 4), u)
-    assert all(sp.cancel(e) == 0 for e in residual), "the principal-axis path is not an extremal"
-    # the torque is the one-axis torque, and so is the cost
-    tau_axis = tau_of_lambda.subs({lam_omega[0]: lambda_omega, lam_omega[1]: 0, lam_omega[2]: 0}).subs(
-        inertia
-    )
-    assert sp.simplify(tau_axis[0] - di.tau_star.subs(di.I, j1)) == 0 and tau_axis[1:, 0] == sp.zeros(2, 1)
-    # boundary conditions: sigma1 = tan(theta/4) at both ends, omega1 given, the rest zero
+    j1, j2, j3 = sp.symbols("j1 j2 j3", positive=True)
     fixed = {k: v.subs(di.I, j1) for k, v in di.fixed_c.items()}
-    ends = {
-        "start": (sigma1.subs(s, 0), omega_s.subs(s, 0)),
-        "end": (sigma1.subs(s, di.T), omega_s.subs(s, di.T)),
-    }
-    targets = {"start": (di.theta0, di.omega0), "end": (di.thetaf, di.omegaf)}
-    for end, (sig, om) in ends.items():
-        theta_target, omega_target = targets[end]
-        assert sp.simplify(sig.subs(fixed) - sp.tan(theta_target / 4)) == 0, end
-        assert sp.simplify(om.subs(fixed) - omega_target) == 0, end
+    since_start = {di.s: t - di.t0}
+    theta_t = di.theta_star.subs(di.I, j1).subs(fixed).subs(since_start)
+    omega_t = di.omega_star.subs(di.I, j1).subs(fixed).subs(since_start)
+    lambda_theta, lambda_omega = fixed[di.c1], -fixed[di.c1] * (t - di.t0) + fixed[di.c2]
+    sigma1 = sp.tan(theta_t / 4)
+    claim_x = [sigma1, 0, 0, omega_t, 0, 0]
+    claim_lambda = [4 * lambda_theta / (1 + sigma1**2), 0, 0, lambda_omega, 0, 0]
+    J_diag = sp.diag(j1, j2, j3)
+    values = {J[i, k]: J_diag[i, k] for i in range(3) for k in range(3)}
+    values |= {Jinv[i, k]: J_diag.inv()[i, k] for i in range(3) for k in range(3)}
+    values |= {t0: di.t0, tf: di.t0 + di.T}
+    values |= dict(zip(x0, [sp.tan(di.theta0 / 4), 0, 0, di.omega0, 0, 0], strict=True))
+    values |= dict(zip(xf, [sp.tan(di.thetaf / 4), 0, 0, di.omegaf, 0, 0], strict=True))
+    report = fixed_problem.check(x=claim_x, costate=claim_lambda, boundary=values)
+    _holds_symbolically(report, "the principal-axis slew is not the double integrator's extremal")
+    # the torque is the one-axis torque (c1 s - c2)/I
+    tau_axis = tau_of_lambda.subs(dict(zip(lam_omega, [lambda_omega, 0, 0], strict=True))).subs(values)
+    tau_one_axis = di.tau_star.subs(di.I, j1).subs(fixed).subs(since_start)
+    assert sp.simplify(tau_axis[0] - tau_one_axis) == 0 and tau_axis[1:, 0] == sp.zeros(2, 1)
 
 
 # ----------------------------------------------------------------------------------------------------------
 # Step 7. Check: for a spherical inertia J = j I the eigenaxis plan of RIGID_BODY.md satisfies the conditions
-# exactly. Rest to rest from sigma0 = 0 by Phi about any unit axis e (parametrized rationally by a, b so that
-# |e| = 1 holds identically): phi(s) = Phi (3 s^2/T^2 - 2 s^3/T^3), sigma = tan(phi/4) e, omega = phi' e,
-# tau = j phi'' e. Its costates in closed form: lambda_omega = -j tau = -j^2 phi'' e (step 2) and
-# lambda_sigma = 4 j^2 phi''' / (1 + tan^2(phi/4)) e = 4 j^2 phi''' cos^2(phi/4) e (the one-axis
-# lambda_theta = -lambda_omega' = j^2 phi''', carried to sigma by the chain rule as in step 6).
+# exactly. Rest to rest from sigma0 = 0 at t0 = 0 by Phi about any unit axis e (parametrized rationally by
+# a, b so that |e| = 1 holds identically) in T: phi(t) = Phi (3 t^2/T^2 - 2 t^3/T^3), sigma = tan(phi/4) e,
+# omega = phi' e, tau = j phi'' e. Its costates in closed form: lambda_omega = -j tau = -j^2 phi'' e (step 2)
+# and lambda_sigma = 4 j^2 phi''' / (1 + tan^2(phi/4)) e = 4 j^2 phi''' cos^2(phi/4) e (the one-axis
+# lambda_theta = -lambda_omega' = j^2 phi''', carried to sigma by the chain rule as in step 6). The tool's
+# check finds every condition simplifying to zero, the end points (0, 0) and (tan(Phi/4) e, 0) included.
 def check_spherical_eigenaxis() -> None:
-    a, b, j, u = sp.symbols("a b j u", real=True)
-    s, T, Phi = sp.symbols("s T Phi", positive=True)
+    a, b, j = sp.symbols("a b j", real=True)
+    T, Phi = sp.symbols("T Phi", positive=True)
     e = sp.Matrix([2 * a, 2 * b, 1 - a**2 - b**2]) / (1 + a**2 + b**2)
     assert sp.simplify((e.T * e)[0]) == 1
-    phi = Phi * (3 * s**2 / T**2 - 2 * s**3 / T**3)
+    phi = Phi * (3 * t**2 / T**2 - 2 * t**3 / T**3)
     tan_phi = sp.tan(phi / 4)
-    lambda_theta = j**2 * sp.diff(phi, s, 3)
-    path = {}
-    for i in range(3):
-        path[sigma[i]] = tan_phi * e[i]
-        path[omega[i]] = sp.diff(phi, s) * e[i]
-        path[lam_sigma[i]] = 4 * lambda_theta / (1 + tan_phi**2) * e[i]
-        path[lam_omega[i]] = -(j**2) * sp.diff(phi, s, 2) * e[i]
-    inertia = {J[i, k]: j * I3[i, k] for i in range(3) for k in range(3)}
-    inertia |= {Jinv[i, k]: I3[i, k] / j for i in range(3) for k in range(3)}
-    residual = _residual_along(path, s, {}).subs(inertia).subs(tan_phi, u)
-    assert all(sp.cancel(e_) == 0 for e_ in residual), "the eigenaxis plan is not an extremal for J = j I"
-    # boundary conditions: from 0 at rest to tan(Phi/4) e at rest
-    y_path = sp.Matrix([path[yi] for yi in y])
-    assert y_path[:6, 0].subs(s, 0) == sp.zeros(6, 1)
-    assert sp.simplify(y_path[:3, 0].subs(s, T) - sp.tan(Phi / 4) * e) == sp.zeros(3, 1)
-    assert y_path[3:6, 0].subs(s, T) == sp.zeros(3, 1)
+    lambda_theta = j**2 * sp.diff(phi, t, 3)
+    claim_x = [*(tan_phi * e), *(sp.diff(phi, t) * e)]
+    claim_lambda = [*(4 * lambda_theta / (1 + tan_phi**2) * e), *(-(j**2) * sp.diff(phi, t, 2) * e)]
+    values = {J[i, k]: j * I3[i, k] for i in range(3) for k in range(3)}
+    values |= {Jinv[i, k]: I3[i, k] / j for i in range(3) for k in range(3)}
+    values |= {t0: 0, tf: T}
+    values |= dict(zip(x0, [0] * 6, strict=True))
+    values |= dict(zip(xf, [*(sp.tan(Phi / 4) * e), 0, 0, 0], strict=True))
+    report = fixed_problem.check(x=claim_x, costate=claim_lambda, boundary=values)
+    _holds_symbolically(report, "the eigenaxis plan is not an extremal for J = j I")
     # its torque is the plan's, j e phi'' (the transport term (e phi') x J (e phi') vanishes for J = j I)
-    tau_plan = tau_of_lambda.subs(dict(zip(lam_omega, y_path[9:, 0], strict=True))).subs(inertia)
-    assert sp.simplify(tau_plan - j * sp.diff(phi, s, 2) * e) == sp.zeros(3, 1)
+    tau_plan = tau_of_lambda.subs(dict(zip(lam_omega, claim_lambda[3:], strict=True))).subs(values)
+    assert sp.simplify(tau_plan - j * sp.diff(phi, t, 2) * e) == sp.zeros(3, 1)
 
 
 check_principal_axis()
