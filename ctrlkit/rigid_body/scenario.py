@@ -78,7 +78,10 @@ class RigidBodyScenario:
         (:meth:`~ctrlkit.rigid_body.optimal_slew.OptimalSlew.without_transport`), as for the eigenaxis plan.
     plan : {"eigenaxis", "optimal"}
         The nominal plan that open_loop, rtoc's fallback and the patches fly (see :attr:`nominal_plan`):
-        the eigenaxis plan, or the minimum-energy slew for ``J0`` (:func:`ctrlkit.optimal_slew`).
+        the eigenaxis plan, or the minimum-energy slew for ``J0`` (:func:`ctrlkit.optimal_slew`). RTOC's
+        per-axis re-plans follow the eigenaxis path whatever the plan; only its fallback after the
+        determinant switch flies this one, so with ``"optimal"`` it no longer lands exactly even for
+        ``J = J0`` without noise (about 0.007 rad off for the default slew).
 
     Examples
     --------
