@@ -12,8 +12,20 @@ Semantics (DESIGN.md, the contract that makes the numbers comparable with the pa
 - what a controller computes once per sample (RTOC's re-plan) is computed at every step start, or every
   ``replan_every`` steps, and held in between.
 
+Disturbances and biased, coloured sensors (issue 14), all off by default:
+
+- a constant external torque ``d`` per trial, ``I*theta'' = tau + d``, ``d ~ N(disturbance_torque,
+  disturbance_std^2)``, known to no controller (the cost stays ``1/2 integral(tau^2)`` of the control);
+- a constant sensor bias per trial, ``(b_theta, b_omega) ~ N(sensor_bias, diag(sensor_bias_std)^2)``, added
+  to the held noise (the noise array is "what the sensor adds");
+- Gauss–Markov noise: the white draws ``w_k`` filtered exactly, ``x_0 = sigma w_0``, ``x_{k+1} = a x_k +
+  sigma sqrt(1 - a^2) w_{k+1}``, ``a = exp(-h/tau)`` (stationary from the start; ``tau = 0`` is ``a = 0``,
+  the white noise itself).
+
 Random numbers are laid out in fixed blocks of :data:`RNG_BLOCK` trials. Block ``b`` draws from its own
 stream, ``SFC64(SeedSequence(seed, spawn_key=(b,)))``: first its inertias, then its noise for every step.
+The disturbances come from the child stream ``spawn_key=(b, 1)``, the biases from ``(b, 2)``, so that
+turning them on changes no other draw.
 Every per-trial computation is elementwise, so a trial's result depends only on the scenario and its block,
 never on how blocks are grouped into chunks or spread over workers.
 """
@@ -62,10 +74,13 @@ def chunk_ranges(trials: int, chunk_blocks: int) -> list[range]:
 
 @dataclass(frozen=True)
 class Draws:
-    """The random inputs of a group of trials: true inertias and held sensor noise (steps, 2, trials)."""
+    """The random inputs of a group of trials: true inertias, held sensor noise (steps, 2, trials) with
+    any bias and colouring applied, and (issue 14) the per-trial disturbance torques and sensor biases."""
 
     inertia: Array
-    noise: Array | None  # None when noise_std == 0
+    noise: Array | None  # None when noise_std == 0 and the sensors are unbiased
+    disturbance: Array | None = None  # (trials,), None without a disturbance
+    bias: Array | None = None  # (2, trials): angle, rate; None for unbiased sensors
 
 
 def block_generator(seed: int, block: int) -> np.random.Generator:
@@ -98,11 +113,55 @@ class Run:
     trajectories: dict[str, Array] | None = field(default=None)
 
 
+def child_generator(seed: int, block: int, k: int) -> np.random.Generator:
+    """The child stream ``k >= 1`` of block ``block``: ``SFC64(SeedSequence(seed, spawn_key=(block, k)))``.
+
+    k = 1: the per-trial disturbance torques; k = 2: the per-trial sensor biases (every plant).
+    """
+    return np.random.Generator(np.random.SFC64(np.random.SeedSequence(seed, spawn_key=(block, k))))
+
+
+def gauss_markov(noise: Array, step: float, correlation_time: float) -> None:
+    """Colour white noise in place along its first (step) axis into first-order Gauss–Markov noise.
+
+    ``noise[k]`` holds ``sigma * w_k`` with ``w_k`` independent standard normals; afterwards ``x_0 =
+    sigma w_0`` and ``x_{k+1} = a x_k + sqrt(1 - a^2) sigma w_{k+1}``, ``a = exp(-step/correlation_time)``:
+    the exact discretization of ``tau x' = -x + sqrt(2 tau) sigma xi`` at the step, stationary (variance
+    ``sigma^2``) from the first step, with autocorrelation ``a^j`` at lag ``j`` steps.
+    ``correlation_time = 0`` leaves the white noise unchanged.
+
+    Examples
+    --------
+    >>> x = np.ones((3, 1))
+    >>> gauss_markov(x, 1.0, 1.0)
+    >>> a = math.exp(-1.0)
+    >>> c = math.sqrt(1 - a * a)
+    >>> bool(np.allclose(x[:, 0], [1.0, a + c, a * (a + c) + c]))
+    True
+    """
+    if correlation_time == 0:
+        return
+    a = math.exp(-step / correlation_time)
+    c = math.sqrt(-math.expm1(-2.0 * step / correlation_time))  # sqrt(1 - a^2), accurate for small h/tau
+    for k in range(1, noise.shape[0]):
+        noise[k] *= c
+        noise[k] += a * noise[k - 1]
+
+
+def per_trial(rng: np.random.Generator, mean: Array, std: Array, size: int) -> Array:
+    """``size`` draws of ``N(mean, diag(std)^2)`` per component, shape ``(*mean.shape, size)``; a zero std
+    draws nothing for its component (the constant itself), so a component's numbers do not depend on whether
+    another one is dispersed."""
+    mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+    out = np.repeat(mean[..., None], size, axis=-1)
+    z = rng.standard_normal((*mean.shape, size))
+    out += np.where(std[..., None] > 0, std[..., None] * z, 0.0)
+    return out
+
+
 def draw_block(scenario: Scenario, block: int, size: int) -> Draws:
     """The inertias and sensor noise of random-number block ``block`` (``size`` trials)."""
-    draws = Draws(np.empty(size), np.empty((scenario.steps, 2, size)) if scenario.noise_std > 0 else None)
-    _fill(scenario, block, draws, slice(0, size), None)
-    return draws
+    return draw_blocks_sized(scenario, [block], [size])
 
 
 def _fill(scenario: Scenario, block: int, draws: Draws, where: slice, scratch: Array | None) -> None:
@@ -112,11 +171,25 @@ def _fill(scenario: Scenario, block: int, draws: Draws, where: slice, scratch: A
     lo, hi = i0 * (1 - spread), i0 * (1 + spread)
     size = where.stop - where.start
     draws.inertia[where] = lo + (hi - lo) * rng.random(size)
-    if draws.noise is not None:
+    if draws.noise is not None and scenario.noise_std > 0:
         if scratch is None or scratch.shape[2] != size:
             scratch = np.empty((scenario.steps, 2, size))
         rng.standard_normal(out=scratch)
         np.multiply(scratch, scenario.noise_std, out=draws.noise[:, :, where])
+        if scenario.noise_correlation_time > 0:
+            gauss_markov(draws.noise[:, :, where], scenario.step, scenario.noise_correlation_time)
+    elif draws.noise is not None:
+        draws.noise[:, :, where] = 0.0
+    if draws.disturbance is not None:
+        std = np.array([scenario.disturbance_std])
+        d = per_trial(child_generator(scenario.seed, block, 1), [scenario.disturbance_torque], std, size)
+        draws.disturbance[where] = d[0]
+    if draws.bias is not None:
+        bias = per_trial(
+            child_generator(scenario.seed, block, 2), scenario.sensor_bias, scenario.sensor_bias_std, size
+        )
+        draws.bias[:, where] = bias
+        draws.noise[:, :, where] += bias  # once per step, held over its stages like the noise
 
 
 def draw_blocks(scenario: Scenario, blocks: Sequence[int], reuse: Draws | None = None) -> Draws:
@@ -126,21 +199,36 @@ def draw_blocks(scenario: Scenario, blocks: Sequence[int], reuse: Draws | None =
     (fresh memory for a (steps, 2, trials) array costs more page faults than drawing into warm memory).
     """
     sizes = block_sizes(scenario.trials)
-    m = sum(sizes[b] for b in blocks)
-    noise_shape = (scenario.steps, 2, m) if scenario.noise_std > 0 else None
+    return draw_blocks_sized(scenario, blocks, [sizes[b] for b in blocks], reuse)
+
+
+def draw_blocks_sized(
+    scenario: Scenario, blocks: Sequence[int], sizes: Sequence[int], reuse: Draws | None = None
+) -> Draws:
+    """:func:`draw_blocks` with the blocks' sizes given."""
+    m = sum(sizes)
+    biased, disturbed = scenario.biased, scenario.disturbed
+    noise_shape = (scenario.steps, 2, m) if scenario.noise_std > 0 or biased else None
     if (
         reuse is not None
         and reuse.inertia.shape == (m,)
         and getattr(reuse.noise, "shape", None) == noise_shape
+        and (reuse.disturbance is None) != disturbed
+        and (reuse.bias is None) != biased
     ):
         draws = reuse
     else:
-        draws = Draws(np.empty(m), None if noise_shape is None else np.empty(noise_shape))
+        draws = Draws(
+            np.empty(m),
+            None if noise_shape is None else np.empty(noise_shape),
+            np.empty(m) if disturbed else None,
+            np.empty((2, m)) if biased else None,
+        )
     scratch = None if noise_shape is None else np.empty((scenario.steps, 2, RNG_BLOCK))
     start = 0
-    for b in blocks:
-        _fill(scenario, b, draws, slice(start, start + sizes[b]), scratch)
-        start += sizes[b]
+    for b, size in zip(blocks, sizes, strict=True):
+        _fill(scenario, b, draws, slice(start, start + size), scratch)
+        start += size
     return draws
 
 
@@ -166,6 +254,8 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
         th_rec, om_rec, tau_rec = np.empty((m, n + 1)), np.empty((m, n + 1)), np.empty((m, n))
         th_rec[:, 0], om_rec[:, 0] = theta, omega
     torque, sample, noise = controller.torque, controller.sample, draws.noise
+    # the disturbance's acceleration d/I; None (no extra work) without one
+    push = None if draws.disturbance is None else draws.disturbance * inv_inertia
     every = scenario.replan_every
     held = None
     theta_limit, rate_limit = (DIVERGENCE_FACTOR * x for x in _scales(scenario))
@@ -183,15 +273,23 @@ def integrate(controller: Controller, scenario: Scenario, draws: Draws, trajecto
                 held = sample(t, th_hat, om_hat)
             tau1 = torque(t, th_hat, om_hat, held)
             a1 = tau1 * inv_inertia
+            if push is not None:
+                a1 = a1 + push
             if continuous:
                 om2 = omega + half * a1
                 tau2 = torque(t + half, th_hat + half * omega, om2 + n_om, held)
                 a2 = tau2 * inv_inertia
+                if push is not None:
+                    a2 = a2 + push
                 om3 = omega + half * a2
                 tau3 = torque(t + half, th_hat + half * om2, om3 + n_om, held)
                 a3 = tau3 * inv_inertia
+                if push is not None:
+                    a3 = a3 + push
                 tau4 = torque(t + h, th_hat + h * om3, omega + h * a3 + n_om, held)
                 a4 = tau4 * inv_inertia
+                if push is not None:
+                    a4 = a4 + push
                 mid = a2 + a3
                 theta = theta + h * omega + h2_6 * (a1 + mid)
                 omega = omega + sixth * (a1 + a4 + 2 * mid)
@@ -250,6 +348,9 @@ def _scales(scenario: Scenario) -> tuple[float, float]:
         abs(scenario.omegaf) * horizon,
         excursion,
         scenario.noise_std,
+        # issue 14: the open loop's drift under the disturbance, and the sensors' offsets (0 by default)
+        (abs(scenario.disturbance_torque) + 3 * scenario.disturbance_std) * horizon**2 / scenario.inertia,
+        *(abs(b) + 3 * s for b, s in zip(scenario.sensor_bias, scenario.sensor_bias_std, strict=True)),
         1e-9 * max(1.0, abs(scenario.theta0), abs(scenario.thetaf)),  # a zero manoeuvre without noise
     )
     rate = max(angle / horizon, top_rate, scenario.noise_std / scenario.step)

@@ -40,6 +40,24 @@ def nonnegative(name: str, value: Any) -> float:
     return x
 
 
+def vector(name: str, value: Any, size: int, nonnegative: bool = False) -> tuple[float, ...]:
+    """A sequence of ``size`` finite reals (each >= 0 with ``nonnegative``), as a tuple of floats."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        raise ValueError(f"{name} must be a sequence of {size} finite numbers, got {value!r}")
+    items = list(value)
+    if len(items) != size:
+        raise ValueError(f"{name} must be a sequence of {size} finite numbers, got {value!r}")
+    out = tuple(finite(name, x) + 0.0 for x in items)
+    if nonnegative and any(x < 0 for x in out):
+        raise ValueError(f"{name} must have every entry >= 0, got {value!r}")
+    return out
+
+
+def pair(name: str, value: Any, nonnegative: bool = False) -> tuple[float, float]:
+    """Two finite reals, e.g. an ``(angle, rate)`` pair, as a tuple of floats."""
+    return vector(name, value, 2, nonnegative)  # type: ignore[return-value]
+
+
 def integer(name: str, value: Any, minimum: int) -> int:
     """An integer (not a float, not a bool) no smaller than ``minimum``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):

@@ -64,6 +64,18 @@ class Scenario:
         How often RTOC (and ``rtoc_cli_patch``) re-plans, in seconds, a whole multiple of ``step``; between
         re-plans the last plan is held. None (default): every step. The paper's Table 2 used ``step=0.001``
         with ``replan_interval=0.01``.
+    disturbance_torque : float
+        A constant external torque on the plant, known to no controller (issue 14), in N·m.
+    disturbance_std : float
+        Each trial's constant disturbance is drawn N(disturbance_torque, disturbance_std^2), >= 0.
+    sensor_bias : (float, float)
+        Constant offsets ``(angle, rate)`` added to the sensed angle and rate.
+    sensor_bias_std : (float, float)
+        Each trial's bias is drawn N(sensor_bias, diag(sensor_bias_std)^2), both >= 0.
+    noise_correlation_time : float
+        Time constant ``tau`` of first-order Gauss–Markov sensor noise with the stationary standard deviation
+        ``noise_std``, discretized exactly per step, ``x_{k+1} = e^{-h/tau} x_k + noise_std sqrt(1 -
+        e^{-2h/tau}) w_k``, started from its stationary distribution; 0 (default): white noise, >= 0.
 
     Examples
     --------
@@ -94,6 +106,17 @@ class Scenario:
     rtoc_solver: str = _knob("pinv", "RTOC solver of [T] p = b", "", choices=RTOC_SOLVERS)
     replan_interval: float | None = _knob(
         None, "RTOC re-plan period, a whole multiple of the step; None: every step", "s"
+    )
+    disturbance_torque: float = _knob(
+        0.0, "constant external torque on the plant (unknown to control)", "N·m"
+    )
+    disturbance_std: float = _knob(0.0, "per-trial std of the constant disturbance torque", "N·m")
+    sensor_bias: tuple[float, float] = _knob((0.0, 0.0), "constant sensor offsets angle,rate", "rad, rad/s")
+    sensor_bias_std: tuple[float, float] = _knob(
+        (0.0, 0.0), "per-trial std of the sensor offsets angle,rate", "rad, rad/s"
+    )
+    noise_correlation_time: float = _knob(
+        0.0, "Gauss-Markov time constant of the sensor noise; 0: white", "s"
     )
 
     def __post_init__(self) -> None:
@@ -160,6 +183,15 @@ class Scenario:
                     f"step={self.step!r}; the nearest is {max(1, round(ratio)) * self.step!r}"
                 )
             set_(self, "replan_interval", interval)
+        set_(self, "disturbance_torque", v.finite("disturbance_torque", self.disturbance_torque))
+        set_(self, "disturbance_std", v.nonnegative("disturbance_std", self.disturbance_std))
+        set_(self, "sensor_bias", v.pair("sensor_bias", self.sensor_bias))
+        set_(self, "sensor_bias_std", v.pair("sensor_bias_std", self.sensor_bias_std, nonnegative=True))
+        set_(
+            self,
+            "noise_correlation_time",
+            v.nonnegative("noise_correlation_time", self.noise_correlation_time),
+        )
 
     @property
     def horizon(self) -> float:
@@ -199,6 +231,16 @@ class Scenario:
             tf=self.final_time,
             inertia=self.inertia,
         )
+
+    @property
+    def biased(self) -> bool:
+        """Whether the sensors have a bias (constant or dispersed)."""
+        return any(self.sensor_bias) or any(self.sensor_bias_std)
+
+    @property
+    def disturbed(self) -> bool:
+        """Whether a disturbance torque acts (constant or dispersed)."""
+        return self.disturbance_torque != 0 or self.disturbance_std > 0
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated like a new one)."""
