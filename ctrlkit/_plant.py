@@ -115,7 +115,12 @@ class DoubleIntegratorPlant(Plant):
         return _engine.divergence_scale(scenario)
 
     def trial_parameters(self, draws):
-        return {"inertia": draws.inertia}
+        params = {"inertia": draws.inertia}
+        if draws.disturbance is not None:  # issue 14's per-trial dispersions, trials first
+            params["disturbance"] = draws.disturbance
+        if draws.bias is not None:
+            params["sensor_bias"] = draws.bias.T
+        return params
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"

@@ -17,6 +17,13 @@ normal, only when ``misalignment_std > 0``; then the sensor noise as one (steps,
 array (attitude 3, rate 3), only when a noise standard deviation is non-zero. Every per-trial computation is
 elementwise, so a trial's numbers depend only on the scenario and its block.
 
+Disturbances and biased, coloured sensors (issue 14), all off by default: a constant body-frame torque per
+trial in the Euler equation, ``J omega' = tau + d - omega x J omega``, ``d`` from the child stream
+``spawn_key=(b, 1)``; a sensor bias per trial from ``(b, 2)``, folded into the noise array once per step
+(the array is what the sensor adds): rate rows ``n_rate + b_rate``, attitude rows the rotation vector of
+``R(n_att) R(b_att)``, composed exactly; Gauss–Markov colouring of the white rows before that
+(:func:`ctrlkit._engine.gauss_markov`).
+
 Arrays in the step loop are component-major, ``(3, m)``, with products written out by components.
 """
 
@@ -31,7 +38,16 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ctrlkit._engine import RNG_BLOCK, Run, StepSizeWarning, block_generator, block_sizes
+from ctrlkit._engine import (
+    RNG_BLOCK,
+    Run,
+    StepSizeWarning,
+    block_generator,
+    block_sizes,
+    child_generator,
+    gauss_markov,
+    per_trial,
+)
 from ctrlkit._plant import Plant
 from ctrlkit.rigid_body import _fast as f
 from ctrlkit.rigid_body.controllers import METHODS, RigidBodyController, make_controller
@@ -78,14 +94,17 @@ class RigidBodyDraws:
     """The random inputs of a group of trials.
 
     ``u`` (m, 3) and ``delta`` (m, 3) or None: the dispersions as drawn; ``inertia`` (m, 3, 3): the true
-    inertias they give; ``noise`` (steps, 6, m) or None: the scaled sensor noise (attitude rows 0-2, rate
-    rows 3-5).
+    inertias they give; ``noise`` (steps, 6, m) or None: what the sensors add, scaled and coloured noise
+    with any bias (attitude rows 0-2 rotation vectors, rate rows 3-5); ``disturbance`` (3, m) or None: the
+    body-frame disturbance torques; ``bias`` (6, m) or None: the sensor biases as drawn.
     """
 
     u: Array
     delta: Array | None
     inertia: Array
     noise: Array | None
+    disturbance: Array | None = None
+    bias: Array | None = None
 
     @property
     def trials(self) -> int:
@@ -121,13 +140,16 @@ def draw_blocks(
     m = sum(sizes[b] for b in blocks)
     s, mis = scenario.inertia_spread, scenario.misalignment_std
     noisy = scenario.attitude_noise_std > 0 or scenario.rate_noise_std > 0
-    noise_shape = (scenario.steps, 6, m) if noisy else None
-    if reuse is not None and getattr(reuse.noise, "shape", None) == noise_shape and noisy:
+    biased, disturbed = scenario.biased, scenario.disturbed
+    noise_shape = (scenario.steps, 6, m) if noisy or biased else None
+    if reuse is not None and getattr(reuse.noise, "shape", None) == noise_shape and noise_shape is not None:
         noise = reuse.noise
     else:
-        noise = np.empty(noise_shape) if noisy else None
+        noise = None if noise_shape is None else np.empty(noise_shape)
     u = np.empty((m, 3))
     delta = np.empty((m, 3)) if mis > 0 else None
+    disturbance = np.empty((3, m)) if disturbed else None
+    bias = np.empty((6, m)) if biased else None
     scale = np.array([scenario.attitude_noise_std] * 3 + [scenario.rate_noise_std] * 3)[:, None]
     scratch = None
     start = 0
@@ -138,13 +160,47 @@ def draw_blocks(
         u[where] = -s + (2.0 * s) * rng.random((size, 3))
         if delta is not None:
             delta[where] = mis * rng.standard_normal((size, 3))
-        if noise is not None:
+        if noisy:
             if scratch is None or scratch.shape[2] != size:
                 scratch = np.empty((scenario.steps, 6, size))
             rng.standard_normal(out=scratch)
             np.multiply(scratch, scale, out=noise[:, :, where])
+            if scenario.noise_correlation_time > 0:
+                gauss_markov(noise[:, :, where], scenario.step, scenario.noise_correlation_time)
+        elif noise is not None:
+            noise[:, :, where] = 0.0
+        if disturbance is not None:
+            disturbance[:, where] = per_trial(
+                child_generator(scenario.seed, b, 1),
+                scenario.disturbance_torque,
+                scenario.disturbance_std,
+                size,
+            )
+        if bias is not None:
+            bias[:, where] = per_trial(
+                child_generator(scenario.seed, b, 2), scenario.sensor_bias, scenario.sensor_bias_std, size
+            )
+            _add_bias(noise[:, :, where], bias[:, where])
         start += size
-    return RigidBodyDraws(u=u, delta=delta, inertia=_true_inertia(scenario, u, delta), noise=noise)
+    return RigidBodyDraws(
+        u=u,
+        delta=delta,
+        inertia=_true_inertia(scenario, u, delta),
+        noise=noise,
+        disturbance=disturbance,
+        bias=bias,
+    )
+
+
+def _add_bias(noise: Array, bias: Array) -> None:
+    """Fold the biases (6, m) into the noise (steps, 6, m) in place: the rate rows add; the attitude rows
+    become the rotation vector of ``R(n_att) R(b_att)``, composed exactly as the integrator composes the
+    sensed attitude ``R(n_att) C_BN`` (so ``C_B^N = R(n_att) R(b_att) C_BN``)."""
+    noise[:, 3:] += bias[3:]
+    att = np.moveaxis(noise[:, :3], 1, 0)  # (3, steps, m), a view
+    n0, nq = f.rotvec_to_quat(att)
+    b0, bq = f.rotvec_to_quat(bias[:3, None, :])
+    att[...] = f.quat_to_rotvec(*f.quat_compose(n0, nq, b0, bq))
 
 
 def divergence(scenario: RigidBodyScenario) -> float:
@@ -195,6 +251,12 @@ def integrate(
 
         def accel(omega, tau):
             return f.batch_matvec(Jinv_c, tau - f.cross(omega, f.batch_matvec(J_c, omega)))
+
+    if draws.disturbance is not None:  # issue 14: J omega' = tau + d - omega x J omega
+        undisturbed, d_B = accel, draws.disturbance
+
+        def accel(omega, tau):
+            return undisturbed(omega, tau + d_B)
 
     def sigma_dot(sigma, omega):
         s2 = sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]
@@ -461,6 +523,10 @@ class RigidBodyPlant(Plant):
         params = {"inertia": draws.inertia, "inertia_u": draws.u}
         if draws.delta is not None:
             params["misalignment"] = draws.delta
+        if draws.disturbance is not None:  # issue 14's per-trial dispersions, trials first
+            params["disturbance"] = draws.disturbance.T
+        if draws.bias is not None:
+            params["sensor_bias"] = draws.bias.T
         return params
 
 

@@ -39,6 +39,28 @@ def _f(default: Any, help: str, unit: str = "") -> Any:
     return field(default=default, metadata={"help": help, "unit": unit})
 
 
+def _nonnegative3(name: str, value: Any) -> tuple[float, float, float]:
+    vec = _checks.vector3(name, value)
+    if any(x < 0 for x in vec):
+        raise ValueError(f"{name} must have every component >= 0, got {value!r}")
+    return vec
+
+
+def _six(name: str, value: Any, nonnegative: bool) -> tuple[float, ...]:
+    """6 finite numbers (attitude 3, rate 3), given flat or as a pair of 3-vectors."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.shape not in ((6,), (2, 3)) or not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"{name} must be 6 finite numbers or a pair of 3-vectors (attitude, rate), got {value!r}"
+        )
+    if nonnegative and np.any(a < 0):
+        raise ValueError(f"{name} must have every component >= 0, got {value!r}")
+    return tuple(float(x) + 0.0 for x in a.ravel())
+
+
 class RigidBodyGains(NamedTuple):
     """The contract's 3x3 gains: ``K = 4 wn^2 J0``, ``P = 2 xi wn J0``, ``K' = 4 kp_tuned J0``."""
 
@@ -74,6 +96,16 @@ class RigidBodyScenario:
         Keep the transport-theorem (``omega x``) terms of the feedforwards.
     plan : {"eigenaxis"}
         The nominal plan.
+    disturbance_torque, disturbance_std : sequence of 3 floats
+        A constant external body-frame torque on the plant, ``J omega' = tau + d - omega x J omega``, known to
+        no controller; each trial's ``d ~ N(disturbance_torque, diag(disturbance_std)^2)`` (issue 14).
+    sensor_bias, sensor_bias_std : 6 floats, or a pair of 3-vectors (attitude, rate)
+        Constant sensor offsets: the attitude one a small body-frame rotation vector ``b``, composed like the
+        noise, ``C_B^N = R(n_att) R(b) C_BN``; the rate one added, ``omega^ = omega + n_rate + b_rate``.
+        Each trial's pair is drawn N(sensor_bias, diag(sensor_bias_std)^2); stored as 6 numbers.
+    noise_correlation_time : float
+        Time constant of first-order Gauss–Markov sensor noise (both sensors) with the stationary standard
+        deviations above, discretized exactly and started stationary; 0 (default): white.
 
     Examples
     --------
@@ -113,6 +145,19 @@ class RigidBodyScenario:
     )
     transport_feedforward: bool = _f(True, "keep the transport-theorem (omega x) feedforward terms")
     plan: str = _f("eigenaxis", "the nominal plan: eigenaxis")
+    disturbance_torque: tuple[float, float, float] = _f(
+        (0.0, 0.0, 0.0), "constant external body-frame torque (unknown to control)", "N m"
+    )
+    disturbance_std: tuple[float, float, float] = _f(
+        (0.0, 0.0, 0.0), "per-trial std of each disturbance-torque component", "N m"
+    )
+    sensor_bias: tuple[float, float, float, float, float, float] = _f(
+        (0.0,) * 6, "constant sensor offsets: attitude rotation vector (3), rate (3)", "rad, rad/s"
+    )
+    sensor_bias_std: tuple[float, float, float, float, float, float] = _f(
+        (0.0,) * 6, "per-trial std of the sensor offsets: attitude (3), rate (3)", "rad, rad/s"
+    )
+    noise_correlation_time: float = _f(0.0, "Gauss-Markov time constant of the sensor noise; 0: white", "s")
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -184,6 +229,25 @@ class RigidBodyScenario:
                     f"step={self.step!r}; the nearest is {max(1, round(ratio)) * self.step!r}"
                 )
             set_(self, "replan_interval", interval)
+        set_(self, "disturbance_torque", _checks.vector3("disturbance_torque", self.disturbance_torque))
+        set_(self, "disturbance_std", _nonnegative3("disturbance_std", self.disturbance_std))
+        set_(self, "sensor_bias", _six("sensor_bias", self.sensor_bias, False))
+        set_(self, "sensor_bias_std", _six("sensor_bias_std", self.sensor_bias_std, True))
+        set_(
+            self,
+            "noise_correlation_time",
+            v.nonnegative("noise_correlation_time", self.noise_correlation_time),
+        )
+
+    @property
+    def biased(self) -> bool:
+        """Whether the sensors have a bias (constant or dispersed)."""
+        return any(self.sensor_bias) or any(self.sensor_bias_std)
+
+    @property
+    def disturbed(self) -> bool:
+        """Whether a disturbance torque acts (constant or dispersed)."""
+        return any(self.disturbance_torque) or any(self.disturbance_std)
 
     @classmethod
     def slew(cls, angle: float, axis: Any = (1.0, 1.0, 1.0), **fields: Any) -> RigidBodyScenario:
