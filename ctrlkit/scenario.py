@@ -23,17 +23,6 @@ MAX_STEPS = 10**7
 UPDATE_MODES = ("continuous", "zoh")
 
 
-#: The fields of issue 14 (disturbance torque, sensor bias, coloured noise), left out of
-#: :meth:`Scenario.to_dict` at their defaults.
-DISTURBANCE_FIELDS = (
-    "disturbance_torque",
-    "disturbance_std",
-    "sensor_bias",
-    "sensor_bias_std",
-    "noise_correlation_time",
-)
-
-
 def _knob(default: Any, help: str, unit: str, **extra: Any) -> Any:
     """A dataclass field carrying its help text and unit: ``metadata={"help": ..., "unit": ...}``."""
     return dataclasses.field(default=default, metadata={"help": help, "unit": unit, **extra})
@@ -258,15 +247,7 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """Every field, with the gains actually used in place of None; issue 14's disturbance and sensor
-        fields only where they differ from their defaults (so that a result file of a run without them is
-        the one ctrlkit wrote before they existed, byte for byte; a missing key means the default)."""
+        """Every field, with the gains actually used in place of None."""
         d = dataclasses.asdict(self)
         d["kp"], d["kv"] = self.gains
-        for name in DISTURBANCE_FIELDS:
-            if d[name] == _DEFAULTS[name]:
-                del d[name]
         return d
-
-
-_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scenario)}

@@ -357,17 +357,11 @@ def test_the_command_line_has_the_new_flags():
     assert sc.noise_correlation_time == 1.0
 
 
-def test_result_files_record_the_new_knobs_only_when_set():
-    # a run without them writes the scenario block ctrlkit wrote before they existed; with them, it
-    # round-trips (to_dict gives the designed gains in place of None)
-    from ctrlkit.scenario import DISTURBANCE_FIELDS
-
-    for cls in (ck.Scenario, ck.RigidBodyScenario):
-        assert not set(DISTURBANCE_FIELDS) & set(cls().to_dict())
+def test_result_files_record_the_new_knobs():
+    # every field is in the JSON's scenario block (test_montecarlo's schema), and it round-trips
     sc = ck.Scenario(disturbance_torque=0.5, sensor_bias=(0.01, 0.0), noise_correlation_time=0.2)
     d = sc.to_dict()
-    assert {"disturbance_torque", "sensor_bias", "noise_correlation_time"} <= set(d)
     back = ck.Scenario(**{k: tuple(x) if isinstance(x, list) else x for k, x in d.items()})
-    assert back == sc.replace(kp=sc.gains[0], kv=sc.gains[1])
+    assert back == sc.replace(kp=sc.gains[0], kv=sc.gains[1])  # to_dict gives the gains used, not None
     rb = ck.RigidBodyScenario(disturbance_std=(0.0, 0.1, 0.0))
     assert rb.to_dict()["disturbance_std"] == [0.0, 0.1, 0.0]

@@ -336,15 +336,10 @@ class RigidBodyScenario:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """Every field, JSON-safe (tuples as lists); issue 14's disturbance and sensor fields only where they
-        differ from their defaults (a missing key means the default, and older result files stay the same)."""
-        from ctrlkit.scenario import DISTURBANCE_FIELDS
-
+        """Every field, JSON-safe (tuples as lists)."""
         d: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name in DISTURBANCE_FIELDS and value == f.default:
-                continue
             if isinstance(value, tuple):
                 value = [list(x) if isinstance(x, tuple) else x for x in value]
             d[f.name] = value
