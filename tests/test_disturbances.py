@@ -58,6 +58,35 @@ def test_open_loop_drifts_by_d_T2_over_2I(d, inertia, final_time):
     assert err[:, 2] == pytest.approx(6 * inertia**2 / final_time**3, rel=1e-12)
 
 
+def test_zoh_open_loop_drift_is_exact_too():
+    # the held torque plus d is a constant acceleration over each step, integrated exactly
+    sc = ck.Scenario(trials=2, update="zoh", disturbance_torque=0.4, **QUIET)
+    plain = run("open_loop", sc.replace(disturbance_torque=0.0))
+    assert run("open_loop", sc)[:, 0] - plain[:, 0] == pytest.approx(0.4 / 2, rel=1e-12)
+
+
+def test_disturbed_and_biased_pv_against_solve_ivp():
+    # independent reference: I theta'' = KP (thetaf - theta - b_theta) - KV (omega + b_omega) + d and the cost
+    # 1/2 int tau^2, by scipy's DOP853 at rtol 1e-13. RK4's global error is ~h^4 (measured 6e-8 in the rate
+    # at h = 0.01), so at h = 0.001 it is below 1e-10; the cost's, ~2e-3 at 0.01 (the step torque of 120),
+    # is below 1e-6 there.
+    from scipy.integrate import solve_ivp
+
+    d, b_th, b_om = 0.7, 0.01, 0.03
+    sc = ck.Scenario(trials=2, step=0.001, disturbance_torque=d, sensor_bias=(b_th, b_om), **QUIET)
+    kp, kv = sc.gains
+
+    def rhs(t, x):
+        tau = kp * (1.0 - x[0] - b_th) - kv * (x[1] + b_om)
+        return [x[1], tau + d, 0.5 * tau * tau]
+
+    ref = solve_ivp(rhs, (0.0, 1.0), [0.0, 0.0, 0.0], method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
+    got = run("pv", sc)[0]
+    assert abs(got[0] - (ref[0] - 1.0)) < 1e-10
+    assert abs(got[1] - ref[1]) < 1e-10
+    assert abs(got[2] - ref[2]) < 1e-6
+
+
 def test_a_rate_bias_leaves_open_loop_alone_and_offsets_pv():
     b = 0.05
     sc = ck.Scenario(trials=4, final_time=6.0, sensor_bias=(0.0, b), **QUIET)
@@ -206,6 +235,23 @@ def test_rigid_body_pv_static_offsets():
     assert np.allclose(s[:, 3:6], -b_att, rtol=1e-8, atol=0)
     # open loop reads no sensor: the same flight bit for bit
     assert np.array_equal(run("open_loop", sc.replace(sensor_bias=(*b_att, *b))), run("open_loop", sc))
+
+
+def test_rigid_body_pv_static_offset_does_not_depend_on_the_true_inertia():
+    # K sigma_B^F = d at rest whatever J (K is built from J0): the same offset for every dispersed,
+    # misaligned vehicle (the non-diagonal branch of the Euler equation)
+    d = np.array([0.05, -0.02, 0.03])
+    sc = ck.RigidBodyScenario(
+        trials=20,
+        final_time=6.0,
+        attitude_noise_std=0.0,
+        rate_noise_std=0.0,
+        misalignment_std=0.05,
+        disturbance_torque=tuple(d),
+    )
+    s = run("pv", sc)
+    want = _rotvec(np.linalg.solve(sc.gains.K, d))
+    assert np.allclose(s[:, 3:6], want, rtol=1e-8, atol=0)
 
 
 def test_rigid_body_bias_composes_with_the_noise_as_a_rotation():
