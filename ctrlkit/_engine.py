@@ -149,9 +149,9 @@ def gauss_markov(noise: Array, step: float, correlation_time: float) -> None:
 
 
 def per_trial(rng: np.random.Generator, mean: Array, std: Array, size: int) -> Array:
-    """``size`` draws of ``N(mean, diag(std)^2)`` per component, shape ``(*mean.shape, size)``; a zero std
-    draws nothing for its component (the constant itself), so a component's numbers do not depend on whether
-    another one is dispersed."""
+    """``size`` draws of ``N(mean, diag(std)^2)`` per component, shape ``(*mean.shape, size)``; a component
+    of zero std is its mean exactly. Every component takes its normals from the stream whether dispersed or
+    not, so one component's numbers do not depend on which others are dispersed."""
     mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
     out = np.repeat(mean[..., None], size, axis=-1)
     z = rng.standard_normal((*mean.shape, size))
@@ -176,8 +176,6 @@ def _fill(scenario: Scenario, block: int, draws: Draws, where: slice, scratch: A
             scratch = np.empty((scenario.steps, 2, size))
         rng.standard_normal(out=scratch)
         np.multiply(scratch, scenario.noise_std, out=draws.noise[:, :, where])
-        if scenario.noise_correlation_time > 0:
-            gauss_markov(draws.noise[:, :, where], scenario.step, scenario.noise_correlation_time)
     elif draws.noise is not None:
         draws.noise[:, :, where] = 0.0
     if draws.disturbance is not None:
@@ -189,7 +187,6 @@ def _fill(scenario: Scenario, block: int, draws: Draws, where: slice, scratch: A
             child_generator(scenario.seed, block, 2), scenario.sensor_bias, scenario.sensor_bias_std, size
         )
         draws.bias[:, where] = bias
-        draws.noise[:, :, where] += bias  # once per step, held over its stages like the noise
 
 
 def draw_blocks(scenario: Scenario, blocks: Sequence[int], reuse: Draws | None = None) -> Draws:
@@ -229,6 +226,12 @@ def draw_blocks_sized(
     for b, size in zip(blocks, sizes, strict=True):
         _fill(scenario, b, draws, slice(start, start + size), scratch)
         start += size
+    # elementwise over trials, so done once for the chunk rather than per block: the colouring of the white
+    # draws, then the bias, once per step (held over its stages like the noise)
+    if draws.noise is not None and scenario.noise_std > 0 and scenario.noise_correlation_time > 0:
+        gauss_markov(draws.noise, scenario.step, scenario.noise_correlation_time)
+    if draws.bias is not None:
+        draws.noise[...] += draws.bias
     return draws
 
 

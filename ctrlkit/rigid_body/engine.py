@@ -165,8 +165,6 @@ def draw_blocks(
                 scratch = np.empty((scenario.steps, 6, size))
             rng.standard_normal(out=scratch)
             np.multiply(scratch, scale, out=noise[:, :, where])
-            if scenario.noise_correlation_time > 0:
-                gauss_markov(noise[:, :, where], scenario.step, scenario.noise_correlation_time)
         elif noise is not None:
             noise[:, :, where] = 0.0
         if disturbance is not None:
@@ -180,8 +178,12 @@ def draw_blocks(
             bias[:, where] = per_trial(
                 child_generator(scenario.seed, b, 2), scenario.sensor_bias, scenario.sensor_bias_std, size
             )
-            _add_bias(noise[:, :, where], bias[:, where])
         start += size
+    # elementwise over trials, so once for the whole group: colour the white draws, then add the bias
+    if noisy and scenario.noise_correlation_time > 0:
+        gauss_markov(noise, scenario.step, scenario.noise_correlation_time)
+    if bias is not None:
+        _add_bias(noise, bias)
     return RigidBodyDraws(
         u=u,
         delta=delta,
