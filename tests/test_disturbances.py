@@ -145,6 +145,15 @@ def test_gauss_markov_is_a_filter_of_the_white_draws_and_tau_zero_is_white():
     recovered[0] = coloured[0]
     recovered[1:] = (coloured[1:] - a * coloured[:-1]) / math.sqrt(1 - a * a)
     assert np.allclose(recovered, white, rtol=0, atol=1e-12 * sigma)
+    # a block's coloured, biased noise does not depend on the chunk it is drawn in (both plants)
+    on = white_sc.replace(noise_correlation_time=tau, sensor_bias=(0.01, 0.0))
+    assert np.array_equal(
+        _engine.draw_blocks(on, [1]).noise, _engine.draw_blocks(on, [0, 1]).noise[:, :, 1024:]
+    )
+    rb = ck.RigidBodyScenario(trials=1100, noise_correlation_time=tau, sensor_bias=(0.01, 0, 0, 0, 0, 0.02))
+    assert np.array_equal(
+        rb_engine.draw_blocks(rb, [1]).noise, rb_engine.draw_blocks(rb, [0, 1]).noise[:, :, 1024:]
+    )
 
 
 def test_new_draws_come_from_child_streams_and_shift_nothing():
