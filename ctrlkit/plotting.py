@@ -16,11 +16,13 @@ __all__ = [
     "covariance_ellipse",
     "method_color",
     "plot_final_states",
+    "plot_final_states_rigid_body",
     "plot_patch_tracking",
     "plot_plan",
     "plot_step_responses",
     "plot_sweep",
     "plot_time_response",
+    "plot_time_response_rigid_body",
 ]
 
 
@@ -37,7 +39,16 @@ METHOD_COLORS = {
 _SPARE_COLORS = ("tab:olive", "tab:cyan", "tab:gray", "navy", "teal", "darkgoldenrod", "crimson")
 
 #: Units of the figures of merit (J = 1/2 integral of tau^2 dt).
-METRIC_UNITS = {"final_state_error": "rad", "final_rate_error": "rad/s", "cost": "N²·m²·s"}
+METRIC_UNITS = {
+    "final_state_error": "rad",
+    "final_rate_error": "rad/s",
+    "cost": "N²·m²·s",
+    "final_attitude_error": "rad",
+    **{f"final_error_{a}": "rad" for a in "xyz"},
+    **{f"final_rate_{a}": "rad/s" for a in "xyz"},
+}
+#: The rigid body's per-axis figures of merit (final error rotation vector and rate, B-components).
+_AXES = "xyz"
 
 
 def method_color(name: str) -> str:
@@ -92,9 +103,12 @@ def _figure_axes(ax, rows: int, figsize: tuple[float, float]):
 def plot_time_response(result: SimulationResult, trials: int = 5, ax=None):
     """Angle, rate and torque against time: the nominal plan (dashed) and a few simulated trials.
 
-    ``result`` must come from ``simulate(..., trajectories=True)``. With ``ax`` (a sequence of three axes)
-    the curves go there; otherwise a new figure is made. Returns the figure.
+    ``result`` must come from ``simulate(..., trajectories=True)`` (or :func:`ctrlkit.replay`). With ``ax``
+    (a sequence of three axes) the curves go there; otherwise a new figure is made. Returns the figure. A
+    rigid-body result is drawn by :func:`plot_time_response_rigid_body`.
     """
+    if _is_rigid_body(result.scenario):
+        return plot_time_response_rigid_body(result, trials=trials, ax=ax)
     if result.theta is None:
         raise ValueError("this result has no trajectories: simulate it with trajectories=True")
     fig, axes = _figure_axes(ax, 3, (7, 7))
@@ -167,8 +181,11 @@ def plot_final_states(result: ComparisonResult, fig=None, sigmas=(1, 2, 3)):
     """The paper's Figure 2: per method, final state theta(tf) against final rate omega(tf).
 
     Each trial is a point (when the result kept them); the 1, 2 and 3 sigma ellipses of the sample
-    covariance surround them; axes are equal. Returns the matplotlib figure.
+    covariance surround them; axes are equal. Returns the matplotlib figure. A rigid-body result is drawn by
+    :func:`plot_final_states_rigid_body`.
     """
+    if _is_rigid_body(result.scenario):
+        return plot_final_states_rigid_body(result, fig=fig, sigmas=sigmas)
     plt = _pyplot()
     import matplotlib.patheffects as pe
 
@@ -325,34 +342,281 @@ def plot_patch_tracking(scenario, methods=("di_patch", "di_patch_tuned", "cli_pa
     return fig
 
 
-def plot_sweep(results, parameter: str, metric: str = "final_state_error", ax=None):
-    """A figure of merit's standard deviation against a swept scenario parameter, one line per method.
+def plot_sweep(
+    results,
+    parameter: str | None = None,
+    metric: str | None = None,
+    ax=None,
+    *,
+    statistic: str = "std",
+    errorbars: str = "sem",
+):
+    """A figure of merit against a swept scenario parameter, one line per method.
 
-    ``results`` maps each parameter value to a :class:`ctrlkit.ComparisonResult` (see
-    :func:`ctrlkit.sweep`). Returns the figure.
+    Parameters
+    ----------
+    results : dict
+        Maps each parameter value to a :class:`ctrlkit.ComparisonResult` (as :func:`ctrlkit.sweep` returns).
+    parameter : str, optional
+        The x-axis label; default: the scenario field that differs between the runs.
+    metric : str, optional
+        The figure of merit; default: the plant's first (final state or attitude error).
+    ax : matplotlib axes, optional
+        Draw there instead of a new figure.
+    statistic : {"std", "mean"}, default "std"
+        ``"std"``: the metric's standard deviation on a log axis (values below 1e-12 of the largest, i.e.
+        round-off, are drawn on a floor). ``"mean"``: the metric's mean on a linear axis with error bars.
+    errorbars : {"sem", "std"}, default "sem"
+        With ``statistic="mean"``: the bars are plus or minus the standard error of the mean,
+        ``std/sqrt(trials)`` (``"sem"``, how well the mean is known), or the standard deviation over the
+        trials (``"std"``, the trial-to-trial spread). The axis label says which.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> import ctrlkit as ck
+    >>> runs = ck.sweep("noise_std", [0.0, 0.02], ["pv"], ck.Scenario(trials=50))
+    >>> fig = plot_sweep(runs, metric="final_rate_error", statistic="mean")
+    >>> fig.axes[0].get_xlabel(), fig.axes[0].get_ylabel()
+    ('noise_std', 'mean final rate error ± standard error [rad/s]')
     """
-    fig, (ax,) = _figure_axes(ax, 1, (7, 4))
+    if statistic not in ("std", "mean"):
+        raise ValueError(f"statistic must be 'std' or 'mean', got {statistic!r}")
+    if errorbars not in ("sem", "std"):
+        raise ValueError(f"errorbars must be 'sem' (standard error) or 'std', got {errorbars!r}")
     values = list(results)
-    methods = results[values[0]].methods
-    curves = {
-        m: np.array([results[v].statistics[m][metric].std for v in values], dtype=float) for m in methods
-    }
-    top = max((np.nanmax(c) for c in curves.values() if np.any(np.isfinite(c))), default=1.0)
-    # a log axis down to 1e-12 of the largest value: below that is round-off (e.g. the spread of a
-    # noise-free run), drawn on the floor instead of stretching the axis over twenty decades
-    floor = top * 1e-12 if top > 0 else 1e-300
-    clipped = False
-    for m, c in curves.items():
-        low = c < floor
-        clipped |= bool(np.any(low))
-        ax.plot(values, np.where(low, floor, c), "o-", color=method_color(m), label=m)
+    if not values:
+        raise ValueError("results is empty: give the dict that ctrlkit.sweep returns")
+    first = results[values[0]]
+    metric = first.metrics[0] if metric is None else metric
+    if metric not in first.metrics:
+        raise ValueError(f"metric must be one of {', '.join(first.metrics)}, got {metric!r}")
+    if parameter is None:
+        parameter = _swept_field([results[v].scenario for v in values])
+    fig, (ax,) = _figure_axes(ax, 1, (7, 4))
+    methods = first.methods
     unit = METRIC_UNITS.get(metric, "")
+    x = np.array(values, dtype=float) if _numeric(values) else np.arange(len(values))
+    if statistic == "mean":
+        for m in methods:
+            moments = [results[v].statistics[m][metric] for v in values]
+            mean = np.array([mo.mean for mo in moments], dtype=float)
+            bar = np.array([mo.standard_error if errorbars == "sem" else mo.std for mo in moments])
+            color = method_color(m)
+            ax.plot(x, mean, "o-", color=color, label=m)
+            ax.errorbar(x, mean, yerr=bar, fmt="none", ecolor=color, capsize=3, lw=1)
+        what = "standard error" if errorbars == "sem" else "std over the trials"
+        ax.set_ylabel(f"mean {metric.replace('_', ' ')} ± {what}" + (f" [{unit}]" if unit else ""))
+    else:
+        curves = {
+            m: np.array([results[v].statistics[m][metric].std for v in values], dtype=float) for m in methods
+        }
+        top = max((np.nanmax(c) for c in curves.values() if np.any(np.isfinite(c))), default=1.0)
+        # a log axis down to 1e-12 of the largest value: below that is round-off (e.g. the spread of a
+        # noise-free run), drawn on the floor instead of stretching the axis over twenty decades
+        floor = top * 1e-12 if top > 0 else 1e-300
+        clipped = False
+        for m, c in curves.items():
+            low = c < floor
+            clipped |= bool(np.any(low))
+            ax.plot(x, np.where(low, floor, c), "o-", color=method_color(m), label=m)
+        ax.set_ylabel(f"std of {metric.replace('_', ' ')}" + (f" [{unit}]" if unit else ""))
+        ax.set_yscale("log")
+        ax.set_ylim(bottom=floor / 2 if clipped else None)
+        if clipped:
+            ax.axhline(floor, color="0.5", lw=0.8, ls=":", label="≤ round-off (1e-12 of the largest)")
+    if not _numeric(values):
+        ax.set_xticks(x, [str(v) for v in values])
     ax.set_xlabel(parameter)
-    ax.set_ylabel(f"std of {metric.replace('_', ' ')}" + (f" [{unit}]" if unit else ""))
-    ax.set_yscale("log")
-    ax.set_ylim(bottom=floor / 2 if clipped else None)
-    if clipped:
-        ax.axhline(floor, color="0.5", lw=0.8, ls=":", label="≤ round-off (1e-12 of the largest)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
+    return fig
+
+
+def _numeric(values) -> bool:
+    return all(
+        isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in values
+    )
+
+
+def _swept_field(scenarios) -> str:
+    """The name of the one scenario field that differs between ``scenarios`` ("value" if none or several)."""
+    import dataclasses
+
+    if not scenarios or not dataclasses.is_dataclass(scenarios[0]):
+        return "value"
+    names = [
+        f.name
+        for f in dataclasses.fields(scenarios[0])
+        if any(getattr(sc, f.name) != getattr(scenarios[0], f.name) for sc in scenarios[1:])
+    ]
+    return names[0] if len(names) == 1 else "value"
+
+
+# ------------------------------------------------------------------------------------------ rigid body
+
+
+def _is_rigid_body(scenario) -> bool:
+    from ctrlkit.scenario import Scenario
+
+    if isinstance(scenario, Scenario):
+        return False
+    from ctrlkit._plant import plant_for
+
+    return plant_for(scenario).name == "rigid-body"
+
+
+#: Colours of the body axes x, y, z in the rigid body's time responses.
+AXIS_COLORS = ("crimson", "seagreen", "royalblue")
+
+
+def plot_final_states_rigid_body(result: ComparisonResult, fig=None, sigmas=(1, 2, 3)):
+    """The Figure 2 analogue for the rigid body: per method (rows) and body axis x, y, z (columns), the final
+    attitude error component against the final rate component, with 1, 2 and 3 sigma ellipses.
+
+    The attitude error is the rotation vector of ``C_BF`` at tf (rad), the rate ``omega_BN_B(tf)`` (rad/s),
+    both in B-components; the target is the origin. The ellipses come from the streamed covariance of each
+    pair (so they are drawn for any number of trials); the points are drawn when the result kept them. All
+    panels share their axes, as in the one-axis Figure 2. Returns the matplotlib figure.
+    """
+    plt = _pyplot()
+    import matplotlib.patheffects as pe
+
+    names = result.methods
+    metrics = result.metrics
+    pairs = [(metrics.index(f"final_error_{a}"), metrics.index(f"final_rate_{a}")) for a in _AXES]
+    rows = len(names)
+    if fig is None:
+        fig = plt.figure(figsize=(11.0, 2.9 * rows + 0.9), layout="constrained")
+    axes = fig.subplots(rows, 3, squeeze=False, sharex=True, sharey=True)
+    sc = result.scenario
+    halo = [pe.withStroke(linewidth=3.0, foreground="white")]
+    extent = [0.0, 0.0, 0.0, 0.0]  # the target (0, 0) is always inside
+    for r, name in enumerate(names):
+        st = result.statistics[name]
+        color = method_color(name)
+        for c, (i, j) in enumerate(pairs):
+            ax = axes[r, c]
+            mean = np.array([st.moments[metrics[i]].mean, st.moments[metrics[j]].mean])
+            cov = st.covariance[np.ix_([i, j], [i, j])]
+            if result.samples is not None:
+                pts = result.samples[name][:, [i, j]]
+                n = len(pts)
+                ax.plot(
+                    pts[:, 0], pts[:, 1], ".", color=color, ms=max(0.5, 3.0 / max(1.0, np.log10(n) - 2)),
+                    alpha=float(np.clip(30 / np.sqrt(n), 0.03, 0.6)), label="trials", zorder=1,
+                    rasterized=True,
+                )  # fmt: skip
+            for k, style in zip(sigmas, ("-", "--", ":"), strict=False):
+                ring = covariance_ellipse(mean, cov, k)
+                ax.plot(
+                    ring[:, 0], ring[:, 1], style, color="black", lw=1.2, label=f"{k}σ", zorder=3,
+                    path_effects=halo,
+                )  # fmt: skip
+                if np.all(np.isfinite(ring)):
+                    extent = [
+                        min(extent[0], ring[:, 0].min()), max(extent[1], ring[:, 0].max()),
+                        min(extent[2], ring[:, 1].min()), max(extent[3], ring[:, 1].max()),
+                    ]  # fmt: skip
+            ax.plot(
+                *mean, "o", mfc="none", mec=color, ms=7, mew=1.5, label="mean", zorder=4, path_effects=halo
+            )
+            ax.plot(0.0, 0.0, "+", color="black", ms=12, mew=1.5, label="target", zorder=5)
+            ax.grid(True, alpha=0.3)
+            if r == rows - 1:
+                ax.set_xlabel(f"final attitude error, {_AXES[c]} [rad]")
+            if c == 0:
+                ax.set_ylabel(f"{name}\nfinal rate ω_{_AXES[c]}(tf) [rad/s]", color=color)
+            else:
+                ax.set_ylabel(f"final rate ω_{_AXES[c]}(tf) [rad/s]")
+            if r == 0:
+                ax.set_title(f"body axis {_AXES[c]}", fontsize="medium")
+    for setter, lo, hi in (
+        (axes[0, 0].set_xlim, extent[0], extent[1]),
+        (axes[0, 0].set_ylim, extent[2], extent[3]),
+    ):
+        pad = max(0.08 * (hi - lo), 1e-9)
+        setter(lo - pad, hi + pad)
+    for ax in axes.ravel():
+        _readable_ticks(ax)
+        ax.tick_params(labelbottom=True, labelleft=True)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize="small", loc="outside lower center", ncols=len(labels))
+    J0 = np.diag(sc.J0)
+    fig.suptitle(
+        f"Rigid body, Monte Carlo n = {sc.trials}: {sc.nominal_plan.angle:.3g} rad slew about "
+        f"({', '.join(f'{x:.2f}' for x in sc.nominal_plan.axis)}); "
+        f"J0 diag ({', '.join(f'{x:g}' for x in J0)}) "
+        f"kg·m² ± {100 * sc.inertia_spread:g} %; noise σ = {sc.attitude_noise_std:g} rad, "
+        f"{sc.rate_noise_std:g} rad/s; RK4 h = {sc.step:g} s"
+        + ("" if sc.transport_feedforward else "; no transport feedforward"),
+        fontsize="medium",
+    )
+    if result.samples is None:
+        fig.text(
+            0.01, 0.005, f"scatter not kept ({sc.trials} trials): ellipses from the streamed statistics",
+            fontsize="x-small", color="0.3",
+        )  # fmt: skip
+    return fig
+
+
+def plot_time_response_rigid_body(result: SimulationResult, trials: int = 5, ax=None):
+    """The rigid body's time response: attitude error angle to the target (rad), body rates (rad/s) and
+    torques (N·m) against time, for a few trials, with the nominal plan (dashed black).
+
+    ``result`` must hold trajectories (``simulate(..., trajectories=True)`` or :func:`ctrlkit.replay`). The
+    error angle is ``Phi_BF(t) = 4 atan|sigma_BF|``, the plan's ``Phi_RF(t)``; rates and torques are drawn
+    per body axis (x, y, z in :data:`AXIS_COLORS`), the plan's ``omega*_R`` and ``tau*`` beside them (the plan
+    frame coincides with the body frame on the nominal flight). With ``ax`` (three axes) the curves go there.
+    Returns the figure.
+    """
+    from ctrlkit.rigid_body.kinematics import mrp_error_angle, relative_mrp
+
+    if result.trajectories is None:
+        raise ValueError("this result has no trajectories: simulate it with trajectories=True, or replay it")
+    fig, axes = _figure_axes(ax, 3, (7.5, 8))
+    sc, t = result.scenario, result.time
+    plan = sc.nominal_plan
+    traj = result.trajectories
+    sigma, omega, torque = traj["sigma_BN"], traj["omega_BN_B"], traj["torque"]
+    target = np.asarray(sc.attitudef)
+    shown = range(min(int(trials), sigma.shape[0]))
+    numbers = result._trial_numbers()
+    for i in shown:
+        label = f"trial {int(numbers[i])}"
+        axes[0].plot(t, mrp_error_angle(relative_mrp(sigma[i], target)), lw=0.9, alpha=0.8, label=label)
+    axes[0].plot(t, mrp_error_angle(relative_mrp(plan.attitude(t), target)), "k--", lw=1.2, label="plan")
+    alpha = 0.8 if len(shown) == 1 else 0.45
+    for c, name in enumerate(_AXES):
+        color = AXIS_COLORS[c]
+        for n, i in enumerate(shown):
+            axes[1].plot(
+                t, omega[i, :, c], color=color, lw=0.8, alpha=alpha, label=f"ω_{name}" if n == 0 else None
+            )
+            axes[2].plot(
+                t[:-1],
+                torque[i, :, c],
+                color=color,
+                lw=0.8,
+                alpha=alpha,
+                label=f"τ_{name}" if n == 0 else None,
+            )
+        axes[1].plot(t, plan.rate(t)[:, c], "--", color="black", lw=1.0)
+        axes[2].plot(t, plan.torque(t)[:, c], "--", color="black", lw=1.0)
+    axes[0].set_ylabel("attitude error Φ_BF [rad]")
+    axes[1].set_ylabel("body rate ω_BN_B [rad/s]")
+    axes[2].set_ylabel("torque τ [N·m]")
+    for axis in axes:
+        axis.grid(True, alpha=0.3)
+        _readable_ticks(axis)
+        axis.legend(fontsize="x-small", loc="upper right", ncols=2)
+    axes[-1].set_xlabel("time t [s]")
+    ff = "" if sc.transport_feedforward else ", no transport feedforward"
+    axes[0].set_title(
+        f"{result.method}: {len(shown)} of {result.trials} trials (dashed: the {sc.plan} plan{ff})",
+        color=method_color(result.method),
+    )
     return fig
