@@ -1,12 +1,18 @@
 """The ``ctrlkit`` command line.
 
 Exit status: 0 success; 2 bad input or usage (one line on stderr, no traceback); 1 an unexpected failure
-(a short message; the traceback only with ``--debug``); 130 interrupted by Ctrl-C.
+(a short message; the traceback only with ``--debug``) or a missing optional dependency (one line, how to
+install it); 130 interrupted by Ctrl-C.
+
+``simulate``, ``compare`` and ``sweep`` take ``--plant double-integrator`` (the paper's, the default) or
+``--plant rigid-body`` (``RIGID_BODY.md``); the scenario flags are made from the chosen plant's scenario
+fields, so ``ctrlkit compare --plant rigid-body --help`` lists the three-axis ones.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import io
 import json
@@ -156,7 +162,7 @@ def _field_parser(annotation):
         items = typing.get_args(annotation)
         return _vector(None if Ellipsis in items else len(items))
     if annotation is bool:
-        raise TypeError("boolean fields need a flag of their own")
+        raise TypeError("boolean fields need a flag of their own (add_dataclass_options makes --x/--no-x)")
     return {int: _count, float: _number, str: str}.get(annotation, str)
 
 
@@ -172,7 +178,8 @@ def add_dataclass_options(
 
     Each field's ``metadata={"help": ..., "unit": ..., "choices": ...}`` gives the help text, the unit shown
     in brackets and the allowed values; the annotation gives the parser (``int``, ``float``, ``str``, or a
-    tuple of floats typed as comma-separated numbers, e.g. ``--omega0 0.1,0,-0.2``). ``defaults`` replaces
+    tuple of floats typed as comma-separated numbers, e.g. ``--omega0 0.1,0,-0.2``; a bool field becomes
+    ``--field-name/--no-field-name``). ``defaults`` replaces
     some fields' defaults on this command; ``skip`` leaves fields out. The options' values land under the
     field names, for :func:`dataclass_kwargs`.
     """
@@ -190,19 +197,37 @@ def add_dataclass_options(
         if default is None:
             shown = "None"
         elif isinstance(default, tuple):
-            shown = ",".join(f"{x:g}" for x in default)
+            shown = ",".join(f"{x:g}" for x in _flatten(default))
         else:
             shown = f"{default:g}" if isinstance(default, float) else str(default)
         text = meta.get("help", f.name) + (f" [{unit}]" if unit else "") + f" (default {shown})"
         kwargs: dict[str, Any] = {"default": default, "help": text.replace("%", "%%"), "dest": f.name}
-        if "choices" in meta:
+        if hints[f.name] is bool:
+            kwargs["action"] = argparse.BooleanOptionalAction
+        elif "choices" in meta:
             kwargs["choices"] = tuple(meta["choices"])
         else:
             kwargs["type"] = _field_parser(hints[f.name])
-            kwargs["metavar"] = "X,Y,Z" if typing.get_origin(hints[f.name]) is tuple else None
+            kwargs["metavar"] = _metavar(hints[f.name])
         group.add_argument(
             "--" + f.name.replace("_", "-"), **{k: v for k, v in kwargs.items() if v is not None}
         )
+
+
+def _flatten(values) -> list:
+    return [y for x in values for y in (_flatten(x) if isinstance(x, (tuple, list)) else [x])]
+
+
+def _metavar(annotation) -> str | None:
+    """``X,Y,Z`` for a 3-vector, ``N,N,...`` for a tuple of any length (e.g. a 3x3 inertia's 3 or 9)."""
+    import typing
+
+    if typing.get_origin(annotation) is not tuple:
+        return None
+    items = typing.get_args(annotation)
+    if Ellipsis in items:
+        return "N,N,..."
+    return ",".join("XYZ"[i] if len(items) == 3 else "N" for i in range(len(items)))
 
 
 def dataclass_kwargs(cls: type, args: argparse.Namespace, skip: Sequence[str] = ()) -> dict[str, Any]:
@@ -210,7 +235,52 @@ def dataclass_kwargs(cls: type, args: argparse.Namespace, skip: Sequence[str] = 
     return {f.name: getattr(args, f.name) for f in dataclasses.fields(cls) if f.name not in skip}
 
 
-def _add_scenario_options(p: argparse.ArgumentParser, trials: int = 1000) -> None:
+#: The plants of ``--plant``, the first the default.
+PLANTS = ("double-integrator", "rigid-body")
+
+
+def plant_object(name: str):
+    """The :class:`ctrlkit._plant.Plant` object of a ``--plant`` name (the rigid body imported on use)."""
+    if name == "rigid-body":
+        from ctrlkit.rigid_body.engine import PLANT
+
+        return PLANT
+    if name == "double-integrator":
+        from ctrlkit._plant import DOUBLE_INTEGRATOR
+
+        return DOUBLE_INTEGRATOR
+    raise UsageError(f"--plant: unknown plant {name!r}; valid: {', '.join(PLANTS)}")
+
+
+def _add_plant_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--plant",
+        choices=PLANTS,
+        default=PLANTS[0],
+        help="the plant: the paper's double integrator (default) or the three-axis rigid body; the "
+        "scenario options below are the chosen plant's (see --plant rigid-body --help)",
+    )
+
+
+def _peek_plant(argv: Sequence[str]) -> str:
+    """The ``--plant`` value of ``argv`` (before ``--``), to build that plant's options; the default when
+    absent or unknown (argparse then reports the unknown value)."""
+    end = list(argv).index("--") if "--" in argv else len(argv)
+    for i, arg in enumerate(argv[:end]):
+        value = None
+        if arg == "--plant" and i + 1 < end:
+            value = argv[i + 1]
+        elif arg.startswith("--plant="):
+            value = arg.split("=", 1)[1]
+        if value in PLANTS:
+            return value
+    return PLANTS[0]
+
+
+def _add_scenario_options(p: argparse.ArgumentParser, trials: int = 1000, plant: str = PLANTS[0]) -> None:
+    if plant == "rigid-body":
+        _add_rigid_body_options(p, trials)
+        return
     from ctrlkit.scenario import Scenario
 
     add_dataclass_options(p, Scenario, title="scenario (defaults: the paper's)", defaults={"trials": trials})
@@ -219,9 +289,46 @@ def _add_scenario_options(p: argparse.ArgumentParser, trials: int = 1000) -> Non
     g.add_argument("--settling-time", type=_number, help="design KP, KV from ts [s] (with --damping-ratio)")
 
 
+def _add_rigid_body_options(p: argparse.ArgumentParser, trials: int) -> None:
+    from ctrlkit.rigid_body.scenario import RigidBodyScenario
+
+    add_dataclass_options(
+        p,
+        RigidBodyScenario,
+        title="rigid-body scenario (defaults: RIGID_BODY.md's)",
+        defaults={"trials": trials},
+    )
+    g = p.add_argument_group("the slew (instead of --attitude0/--attitudef): from sigma = 0 at rest")
+    g.add_argument("--slew-angle", type=_number, help="slew angle in [0, pi] [rad] (default 1)")
+    g.add_argument(
+        "--slew-axis", type=_vector(3), metavar="X,Y,Z", help="slew axis, unit-free (default 1,1,1)"
+    )
+
+
+def _rigid_body_scenario(args: argparse.Namespace):
+    from ctrlkit.rigid_body.scenario import RigidBodyScenario
+
+    kwargs = dataclass_kwargs(RigidBodyScenario, args)
+    if args.slew_angle is None and args.slew_axis is None:
+        return RigidBodyScenario(**kwargs)
+    defaults = {f.name: f.default for f in dataclasses.fields(RigidBodyScenario)}
+    for name in ("attitude0", "attitudef"):
+        if kwargs.pop(name) != defaults[name]:
+            raise UsageError(
+                f"give --slew-angle/--slew-axis or --{name}, not both (a slew starts from sigma = 0)"
+            )
+    angle = 1.0 if args.slew_angle is None else args.slew_angle
+    axis = (1.0, 1.0, 1.0) if args.slew_axis is None else args.slew_axis
+    return RigidBodyScenario.slew(angle, axis=axis, **kwargs)
+
+
 def scenario_from_args(args: argparse.Namespace):
-    """The :class:`~ctrlkit.Scenario` named by the scenario options."""
+    """The scenario named by the scenario options: a :class:`~ctrlkit.Scenario`, or with ``--plant
+    rigid-body`` a :class:`~ctrlkit.RigidBodyScenario` (``--slew-angle/--slew-axis`` build its slew)."""
     from ctrlkit.scenario import Scenario
+
+    if getattr(args, "plant", PLANTS[0]) == "rigid-body":
+        return _rigid_body_scenario(args)
 
     kp, kv = args.kp, args.kv
     designed = args.damping_ratio is not None or args.settling_time is not None
@@ -246,19 +353,66 @@ def scenario_from_args(args: argparse.Namespace):
     return scenario
 
 
-def _methods(text: str) -> list[str]:
-    from ctrlkit.controllers import ALL_METHODS
-
+def _methods(text: str | None, plant: str = PLANTS[0]) -> list[str]:
+    """The ``--methods`` list of ``plant``: None is the paper's six, ``all`` every method of the plant."""
+    obj = plant_object(plant)
+    if text is None:
+        return list(obj.methods)
     if text == "all":
-        return list(ALL_METHODS)
+        return list(obj.all_methods)
     names = [m.strip() for m in text.split(",") if m.strip()]
-    unknown = [m for m in names if m not in ALL_METHODS]
+    unknown = [m for m in names if m not in obj.all_methods]
     if unknown or not names:
+        of = "" if plant == PLANTS[0] else f" of the {plant} plant"
         raise UsageError(
-            f"--methods: unknown method {', '.join(map(repr, unknown)) or repr(text)}; valid: "
-            f"{','.join(ALL_METHODS)} or all"
+            f"--methods: unknown method {', '.join(map(repr, unknown)) or repr(text)}{of}; valid: "
+            f"{','.join(obj.all_methods)} or all"
         )
     return names
+
+
+def _add_methods_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--methods",
+        help="comma-separated method names, or all (default: the paper's six, "
+        "pv,open_loop,rtoc,di_patch,di_patch_tuned,cli_patch, for either plant)",
+    )
+
+
+def _add_scheduler_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on Dask: a running scheduler (tcp://host:8786), or local for a LocalCluster with one "
+        "worker per core (needs the dask extra: python -m pip install 'ctrlkit[dask]'); the numbers do "
+        "not change",
+    )
+
+
+def _executor(args: argparse.Namespace):
+    """A context giving the ``executor=`` of ``--scheduler`` (None without it)."""
+    if getattr(args, "scheduler", None) is None:
+        return contextlib.nullcontext(None)
+    if args.workers is not None:
+        raise UsageError("give --workers (the local pool) or --scheduler (Dask), not both")
+    from ctrlkit._executors import dask_executor
+
+    return dask_executor(args.scheduler)
+
+
+class MissingDependency(Exception):
+    """An optional dependency is not installed: one line saying how to install it, exit status 1."""
+
+
+@contextlib.contextmanager
+def _running_on(args: argparse.Namespace):
+    """The executor of ``--scheduler`` (None: the local pool), closed on leaving."""
+    with contextlib.ExitStack() as stack:
+        try:
+            executor = stack.enter_context(_executor(args))
+        except ImportError as exc:
+            raise MissingDependency(_one_line(exc)) from None
+        yield executor
 
 
 def _plot_formats() -> dict[str, str]:
@@ -354,16 +508,17 @@ def _note(text: str) -> None:
 # ----------------------------------------------------------------------------------------- simulate
 
 
-def _add_simulate(sub) -> None:
-    from ctrlkit.controllers import ALL_METHODS
-
+def _add_simulate(sub, plant: str = PLANTS[0]) -> None:
     p = sub.add_parser(
         "simulate",
         help="simulate one method over many trials",
         description="Simulate one method; print a one-line summary, optionally plot its time response.",
     )
-    p.add_argument("--method", required=True, choices=ALL_METHODS, help="the control method")
-    _add_scenario_options(p)
+    _add_plant_option(p)
+    p.add_argument(
+        "--method", required=True, choices=plant_object(plant).all_methods, help="the control method"
+    )
+    _add_scenario_options(p, plant=plant)
     p.add_argument(
         "--plot", metavar="PATH|-", help="time response figure (nominal and a few trials; '-': PNG on stdout)"
     )
@@ -382,10 +537,19 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.plot == "-":  # standard output is the figure
         _write_outputs({"plot": (args.plot, result.plot)})
         return EXIT_OK
+    if args.plant == "rigid-body":
+        a, r = st.final_attitude_error, st.final_rate_error
+        merits = (
+            f"final attitude error {a.mean:.4g} ± {a.std:.3g} rad, final rate error {r.mean:.4g} "
+            f"± {r.std:.3g} rad/s"
+        )
+    else:
+        merits = (
+            f"final state error {st.final_state_error.mean:+.4g} ± {st.final_state_error.std:.3g}, "
+            f"final rate error {st.final_rate_error.mean:+.4g} ± {st.final_rate_error.std:.3g}"
+        )
     print(
-        f"{args.method}: {st.trials} trials, final state error {st.final_state_error.mean:+.4g} "
-        f"± {st.final_state_error.std:.3g}, final rate error {st.final_rate_error.mean:+.4g} "
-        f"± {st.final_rate_error.std:.3g}, cost {st.cost.mean:.5g} ± {st.cost.std:.3g}"
+        f"{args.method}: {st.trials} trials, {merits}, cost {st.cost.mean:.5g} ± {st.cost.std:.3g}"
         + (f", {st.diverged} diverged" if st.diverged else "")
     )
     if args.plot:
@@ -396,25 +560,24 @@ def _run_simulate(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------ compare
 
 
-def _add_compare(sub) -> None:
+def _add_compare(sub, plant: str = PLANTS[0]) -> None:
     p = sub.add_parser(
         "compare",
         help="Monte Carlo comparison of several methods (the paper's Table 3)",
         description="Run methods on the same Monte Carlo draws and print their figures of merit.",
     )
-    p.add_argument(
-        "--methods",
-        default="pv,open_loop,rtoc,di_patch,di_patch_tuned,cli_patch",
-        help="comma-separated method names, or all (default: the paper's six)",
-    )
-    _add_scenario_options(p)
+    _add_plant_option(p)
+    _add_methods_option(p)
+    _add_scenario_options(p, plant=plant)
     p.add_argument("--workers", type=_count, help="worker processes (default: all cores from 50,000 trials)")
+    _add_scheduler_option(p)
     p.add_argument("--json", metavar="PATH|-", help="write the statistics as JSON ('-' for stdout only)")
     p.add_argument("--csv", metavar="PATH|-", help="write the statistics as CSV ('-' for stdout only)")
     p.add_argument(
         "--plot",
         metavar="PATH|-",
-        help="write Figure 2 (final states with sigma ellipses; '-': PNG on stdout)",
+        help="write Figure 2 (final states with sigma ellipses; for the rigid body, per axis; "
+        "'-': PNG on stdout)",
     )
     p.add_argument(
         "--burden",
@@ -429,11 +592,16 @@ def _run_compare(args: argparse.Namespace) -> int:
     from ctrlkit.montecarlo import compare
 
     _check_outputs(args, ["json", "csv", "plot"])
-    methods = _methods(args.methods)
+    methods = _methods(args.methods, args.plant)
     scenario = scenario_from_args(args)
-    result = compare(
-        methods, scenario, workers=_workers(args.workers), progress=None if not args.quiet else False
-    )
+    with _running_on(args) as executor:
+        result = compare(
+            methods,
+            scenario,
+            workers=_workers(args.workers),
+            progress=None if not args.quiet else False,
+            executor=executor,
+        )
     outputs = {}
     if args.json:
         outputs["json"] = (args.json, result.to_json(burden=args.burden))
@@ -445,6 +613,173 @@ def _run_compare(args: argparse.Namespace) -> int:
     if not args.quiet and not to_stdout:
         print(result.table())
         print(f"({scenario.trials} trials per method, seed {scenario.seed}, {result.elapsed:.2f} s)")
+    return EXIT_OK
+
+
+# -------------------------------------------------------------------------------------------- sweep
+
+
+def _add_sweep(sub, plant: str = PLANTS[0]) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="the comparison at several values of one scenario field",
+        description="Run the comparison at each value of one scenario field (the same seed, so the same "
+        "vehicles, at every value) and print one figure of merit against the value, e.g. "
+        "'ctrlkit sweep noise_std 0 0.01 0.02 --methods pv,rtoc --plot sweep.png'.",
+    )
+    p.add_argument("parameter", metavar="PARAM", help="the scenario field to sweep, e.g. noise_std")
+    p.add_argument("values", metavar="V", nargs="+", help="its values (vectors as comma-separated numbers)")
+    _add_plant_option(p)
+    _add_methods_option(p)
+    _add_scenario_options(p, plant=plant)
+    p.add_argument(
+        "--metric",
+        help="the figure of merit printed and plotted (default: the plant's first, the final error)",
+    )
+    p.add_argument(
+        "--statistic",
+        choices=("mean", "std"),
+        default="mean",
+        help="plot the metric's mean with error bars (default) or its std on a log axis",
+    )
+    p.add_argument(
+        "--errorbars",
+        choices=("sem", "std"),
+        default="sem",
+        help="error bars of the mean: its standard error std/sqrt(trials) (sem, default) or the std",
+    )
+    p.add_argument("--workers", type=_count, help="worker processes (default: all cores from 50,000 trials)")
+    _add_scheduler_option(p)
+    p.add_argument("--json", metavar="PATH|-", help="write every value's statistics as JSON ('-': stdout)")
+    p.add_argument("--csv", metavar="PATH|-", help="write every value's statistics as CSV ('-': stdout)")
+    p.add_argument("--plot", metavar="PATH|-", help="write the metric against the value ('-': PNG on stdout)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    p.set_defaults(run=_run_sweep)
+
+
+_TRUE, _FALSE = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
+
+
+def _sweep_values(cls: type, parameter: str, texts: Sequence[str]) -> tuple[str, list]:
+    """The field name of ``PARAM`` (dashes allowed) and its values, parsed like the field's flag."""
+    import typing
+
+    name = parameter.lstrip("-").replace("-", "_")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    if name not in fields:
+        raise UsageError(
+            f"sweep: PARAM must be a {cls.__name__} field ({', '.join(fields)}), got {parameter!r}"
+        )
+    annotation = typing.get_type_hints(cls)[name]
+    choices = fields[name].metadata.get("choices")
+    values = []
+    for text in texts:
+        if annotation is bool:
+            if text.lower() not in _TRUE + _FALSE:
+                raise UsageError(f"sweep: {name} takes true or false, got {text!r}")
+            values.append(text.lower() in _TRUE)
+            continue
+        if choices is not None:
+            if text not in choices:
+                raise UsageError(f"sweep: {name} takes {', '.join(map(str, choices))}, got {text!r}")
+            values.append(text)
+            continue
+        try:
+            values.append(_field_parser(annotation)(text))
+        except argparse.ArgumentTypeError as exc:
+            raise UsageError(f"sweep: a value of {name}: {exc}") from None
+    if len(set(map(repr, values))) != len(values):
+        raise UsageError(f"sweep: the values of {name} repeat: {' '.join(texts)}")
+    return name, values
+
+
+def _sweep_json(parameter: str, runs: dict) -> str:
+    doc = {
+        "parameter": parameter,
+        "values": [list(v) if isinstance(v, tuple) else v for v in runs],
+        "runs": [res.to_dict() for res in runs.values()],
+    }
+    return json.dumps(doc, indent=2, allow_nan=True) + "\n"
+
+
+def _sweep_csv(parameter: str, runs: dict) -> str:
+    lines = []
+    for i, (value, res) in enumerate(runs.items()):
+        shown = ",".join(f"{x:g}" for x in _flatten(value)) if isinstance(value, tuple) else str(value)
+        cell = f'"{shown}"' if "," in shown else shown
+        body = res.to_csv().splitlines()
+        if i == 0:
+            lines.append(f"{parameter},{body[0]}")
+        lines += [f"{cell},{row}" for row in body[1:]]
+    return "\n".join(lines) + "\n"
+
+
+def _sweep_table(parameter: str, runs: dict, metric: str) -> str:
+    from ctrlkit.plotting import METRIC_UNITS
+
+    first = next(iter(runs.values()))
+    methods = first.methods
+    unit = METRIC_UNITS.get(metric, "")
+    trials = first.scenario.trials
+    shown = {v: (",".join(f"{x:g}" for x in _flatten(v)) if isinstance(v, tuple) else str(v)) for v in runs}
+    cells = {
+        (v, m): f"{res.statistics[m][metric].mean:.4g} ± {res.statistics[m][metric].std:.3g}"
+        for v, res in runs.items()
+        for m in methods
+    }
+    width = max(14, *(len(m) for m in methods), *(len(c) for c in cells.values())) + 2
+    key = max(len(parameter), *(len(x) for x in shown.values())) + 2
+    lines = [
+        f"{metric.replace('_', ' ')}" + (f" [{unit}]" if unit else "") + f": mean ± std over {trials} trials",
+        parameter.ljust(key) + "".join(m.rjust(width) for m in methods),
+    ]
+    lines.append("-" * len(lines[1]))
+    for v in runs:
+        lines.append(shown[v].ljust(key) + "".join(cells[v, m].rjust(width) for m in methods))
+    diverged = {m: sum(res.statistics[m].diverged for res in runs.values()) for m in methods}
+    if any(diverged.values()):
+        lines.append("diverged".ljust(key) + "".join(str(diverged[m]).rjust(width) for m in methods))
+    return "\n".join(lines)
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    from ctrlkit.montecarlo import sweep
+
+    _check_outputs(args, ["json", "csv", "plot"])
+    methods = _methods(args.methods, args.plant)
+    scenario = scenario_from_args(args)
+    parameter, values = _sweep_values(type(scenario), args.parameter, args.values)
+    metrics = plant_object(args.plant).metrics
+    metric = metrics[0] if args.metric is None else args.metric
+    if metric not in metrics:
+        raise UsageError(f"--metric: unknown figure of merit {metric!r}; valid: {', '.join(metrics)}")
+    with _running_on(args) as executor:
+        runs = sweep(
+            parameter,
+            values,
+            methods,
+            scenario,
+            workers=_workers(args.workers),
+            progress=None if not args.quiet else False,
+            executor=executor,
+        )
+    outputs: dict[str, tuple[str, object]] = {}
+    if args.json:
+        outputs["json"] = (args.json, _sweep_json(parameter, runs))
+    if args.csv:
+        outputs["csv"] = (args.csv, _sweep_csv(parameter, runs))
+    if args.plot:
+        from ctrlkit.plotting import plot_sweep
+
+        def figure():
+            return plot_sweep(runs, parameter, metric, statistic=args.statistic, errorbars=args.errorbars)
+
+        outputs["plot"] = (args.plot, figure)
+    to_stdout = _write_outputs(outputs)
+    if not args.quiet and not to_stdout:
+        print(_sweep_table(parameter, runs, metric))
+        elapsed = next(iter(runs.values())).elapsed
+        print(f"({scenario.trials} trials per method and value, seed {scenario.seed}, {elapsed:.2f} s)")
     return EXIT_OK
 
 
@@ -554,8 +889,9 @@ def _table2_markdown(table2, report2) -> str:
 # ------------------------------------------------------------------------------------------------ main
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``ctrlkit`` command."""
+def build_parser(plant: str = PLANTS[0]) -> argparse.ArgumentParser:
+    """The argument parser of the ``ctrlkit`` command; ``plant`` chooses the scenario options of
+    ``simulate``, ``compare`` and ``sweep`` (:func:`main` reads it from ``--plant``)."""
     parser = _Parser(
         prog="ctrlkit",
         description="Control design from specifications, minimum-energy plans, and the Monte Carlo "
@@ -566,8 +902,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _add_design(sub)
-    _add_simulate(sub)
-    _add_compare(sub)
+    _add_simulate(sub, plant)
+    _add_compare(sub, plant)
+    _add_sweep(sub, plant)
     _add_reproduce(sub)
     return parser
 
@@ -663,7 +1000,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: list[str], debug: bool) -> int:
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(_peek_plant(argv)).parse_args(argv)
         if args.command is None:
             raise UsageError("ctrlkit: give a command; see 'ctrlkit --help'")
         return args.run(args)
@@ -672,6 +1009,9 @@ def _main(argv: list[str], debug: bool) -> int:
             traceback.print_exc()
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    except MissingDependency as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -156,14 +156,16 @@ class ComparisonResult:
     def table(self, digits: int = 4) -> str:
         """The figures of merit laid out like the paper's Table 3: rows of merit, one column per method."""
         width = max(12, *(len(n) for n in self.methods)) + 2
-        head = "figure of merit".ljust(24) + "".join(n.rjust(width) for n in self.methods)
+        rows = _table_rows(self.metrics)
+        first = max(24, *(len(label) + 1 for _, _, label in rows))  # 24 for Table 3, as ever
+        head = "figure of merit".ljust(first) + "".join(n.rjust(width) for n in self.methods)
         lines = [head, "-" * len(head)]
-        for metric, stat, label in _table_rows(self.metrics):
+        for metric, stat, label in rows:
             cells = [f"{getattr(self.statistics[n][metric], stat):.{digits}g}" for n in self.methods]
-            lines.append(label.ljust(24) + "".join(c.rjust(width) for c in cells))
+            lines.append(label.ljust(first) + "".join(c.rjust(width) for c in cells))
 
         def row(label, cells):
-            lines.append(label.ljust(24) + "".join(str(c).rjust(width) for c in cells))
+            lines.append(label.ljust(first) + "".join(str(c).rjust(width) for c in cells))
 
         row("trials", [self.statistics[n].trials for n in self.methods])
         diverged = [self.statistics[n].diverged for n in self.methods]
@@ -177,7 +179,10 @@ class ComparisonResult:
         return self.table()
 
     def plot(self, fig=None):
-        """The paper's Figure 2: final state against final rate, with 1, 2 and 3 sigma ellipses."""
+        """The paper's Figure 2: final state against final rate, with 1, 2 and 3 sigma ellipses.
+
+        For the rigid body, its analogue: per method and body axis, the final attitude error component
+        against the final rate component (:func:`ctrlkit.plotting.plot_final_states_rigid_body`)."""
         from ctrlkit.plotting import plot_final_states
 
         return plot_final_states(self, fig=fig)
@@ -189,8 +194,14 @@ def _table_rows(metrics: Sequence[str]) -> tuple[tuple[str, str, str], ...]:
         return TABLE_ROWS
     names = {"cost": "cost J"}
     return tuple(
-        (m, s, f"{s} {names.get(m, m.replace('_', ' '))}") for m in metrics[:3] for s in ("mean", "std")
+        (m, s, f"{s} {names.get(m, m.replace('_', ' '))}" + (f" [{_UNITS[m]}]" if m in _UNITS else ""))
+        for m in metrics[:3]
+        for s in ("mean", "std")
     )
+
+
+#: Units shown in the table rows of other plants' figures of merit (Table 3's rows stay the paper's).
+_UNITS = {"final_attitude_error": "rad", "final_rate_error": "rad/s"}
 
 
 class WorkerError(RuntimeError):
