@@ -1,7 +1,6 @@
 """One place for each knob (DESIGN.md): a Scenario field carries its help and unit, and the CLI's flags are
 made from the fields by a generic function any dataclass can use (issue 11)."""
 
-import argparse
 import dataclasses
 
 import pytest
@@ -88,10 +87,17 @@ def test_generic_options_reject_bad_values(argv, match):
         _parser().parse_args(argv)
 
 
-def test_boolean_fields_are_refused_by_the_generator():
+def test_boolean_fields_become_on_off_flags():
+    # RigidBodyScenario.transport_feedforward (default True) is typed --no-transport-feedforward
     @dataclasses.dataclass(frozen=True)
     class Flags:
-        fast: bool = False
+        fast: bool = dataclasses.field(default=False, metadata={"help": "go fast"})
+        careful: bool = dataclasses.field(default=True, metadata={"help": "be careful"})
 
-    with pytest.raises(TypeError, match="boolean"):
-        cli.add_dataclass_options(argparse.ArgumentParser(), Flags)
+    p = cli._Parser(prog="t")
+    cli.add_dataclass_options(p, Flags)
+    assert cli.dataclass_kwargs(Flags, p.parse_args([])) == {"fast": False, "careful": True}
+    args = p.parse_args(["--fast", "--no-careful"])
+    assert cli.dataclass_kwargs(Flags, args) == {"fast": True, "careful": False}
+    with pytest.raises(cli.UsageError, match="ignored explicit argument"):
+        p.parse_args(["--fast=1"])

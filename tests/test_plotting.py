@@ -120,3 +120,35 @@ def test_log_axis_does_not_span_round_off():
     lo, hi = ax.get_ylim()
     assert lo >= largest * 1e-13 and hi >= largest
     assert ax.get_ylabel() == "std of final state error [rad]"
+
+
+@pytest.mark.parametrize("errorbars", ["sem", "std"])
+def test_sweep_mean_with_error_bars(errorbars):
+    # the bars are +- std/sqrt(trials) (the standard error of the mean) or +- std, as the label says
+    runs = ck.sweep("noise_std", [0.0, 0.01, 0.02], ["pv", "rtoc"], ck.Scenario(trials=40))
+    fig = plotting.plot_sweep(runs, metric="final_rate_error", statistic="mean", errorbars=errorbars)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "noise_std"  # the field that differs between the runs
+    what = "standard error" if errorbars == "sem" else "std over the trials"
+    assert ax.get_ylabel() == f"mean final rate error ± {what} [rad/s]"
+    assert ax.get_yscale() == "linear"
+    lines = {ln.get_label(): ln for ln in ax.lines}
+    bars = [c for c in ax.collections if c.get_segments()]
+    assert len(bars) == 2
+    for name, coll in zip(["pv", "rtoc"], bars, strict=True):
+        mo = [runs[v].statistics[name].final_rate_error for v in runs]
+        assert list(lines[name].get_ydata()) == [m.mean for m in mo]
+        assert matplotlib.colors.same_color(lines[name].get_color(), plotting.METHOD_COLORS[name])
+        for seg, m in zip(coll.get_segments(), mo, strict=True):
+            half = m.std / 40**0.5 if errorbars == "sem" else m.std
+            assert seg[1, 1] - seg[0, 1] == pytest.approx(2 * half, rel=1e-12)
+    with pytest.raises(ValueError, match="statistic must be 'std' or 'mean'"):
+        plotting.plot_sweep(runs, statistic="median")
+    with pytest.raises(ValueError, match="metric must be one of"):
+        plotting.plot_sweep(runs, metric="final_attitude_error")
+
+
+def test_sweep_of_the_rigid_body_defaults_to_its_first_metric():
+    runs = ck.sweep("inertia_spread", [0.0, 0.1], ["pv"], ck.RigidBodyScenario(trials=20))
+    ax = plotting.plot_sweep(runs).axes[0]
+    assert ax.get_ylabel() == "std of final attitude error [rad]" and ax.get_xlabel() == "inertia_spread"
