@@ -30,11 +30,14 @@ if TYPE_CHECKING:
 __all__ = [
     "GainDesignLesson",
     "PatchingFilterLesson",
+    "TransportFeedforwardLesson",
     "gain_design_lesson",
     "gain_design_values",
     "interact",
     "patching_filter_lesson",
     "patching_filter_values",
+    "transport_feedforward_lesson",
+    "transport_feedforward_values",
 ]
 
 Array = NDArray[np.float64]
@@ -301,6 +304,166 @@ def patching_filter_lesson(
     for axis in (top, bottom):
         axis.grid(True, alpha=0.3)
         axis.legend(fontsize="small")
+    return fig
+
+
+# ------------------------------------------------------------------ 5. the rigid body's transport term
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class TransportFeedforwardLesson:
+    """The numbers behind :func:`transport_feedforward_lesson`: the open-loop eigenaxis plan flown noise-free
+    on the nominal body (``J = J0``), with and without the plan torque's transport-theorem term."""
+
+    slew_angle: float
+    final_time: float
+    #: The unit eigenaxis ``e``.
+    axis: Array
+    #: Peak of the plan's gyroscopic torque ``|omega* x J0 omega*|``, at mid-slew:
+    #: ``(3 Phi / (2 T))^2 |e x J0 e|`` [N m].
+    gyroscopic_peak: float
+    #: Final attitude error ``Phi_BF(tf)`` [rad] and rate error ``|omega(tf)|`` [rad/s], with the term ...
+    error_with: float
+    rate_error_with: float
+    #: ... and without it.
+    error_without: float
+    rate_error_without: float
+    #: ``1/2 int |tau|^2 dt`` with and without the term.
+    cost_with: float
+    cost_without: float
+    time: Array
+    #: ``Phi_BF(t)``, the attitude error to the target, flown with and without the term, and the plan's.
+    angle_with: Array
+    angle_without: Array
+    plan_angle: Array
+    #: The plan torque ``tau*(t)`` (steps + 1, 3) with and without the term.
+    torque_with: Array
+    torque_without: Array
+
+
+def transport_feedforward_values(
+    slew_angle: float = 1.0,
+    final_time: float = 1.0,
+    *,
+    axis=(1.0, 1.0, 1.0),
+    inertia=(1.0, 1.5, 2.0),
+    step: float = 0.01,
+) -> TransportFeedforwardLesson:
+    """What the transport-theorem feedforward buys: the open-loop plan with and without ``w* x J0 w*``.
+
+    Noise-free, ``J = J0``: with the term the body lands on the target to RK4 accuracy; without it the
+    gyroscopic torque the body needs is missing and it misses, unless ``axis`` is a principal axis of
+    ``J0`` (then ``e x J0 e = 0``).
+
+    Parameters
+    ----------
+    slew_angle : float, default 1
+        ``Phi`` in ``[0, pi]`` [rad].
+    final_time : float, default 1
+        ``T`` (the slew starts at 0) [s]; a whole number of steps.
+    axis, inertia, step
+        The slew axis (unit-free), the nominal inertia ``J0`` and the RK4 step, as in
+        :class:`ctrlkit.RigidBodyScenario`.
+
+    Returns
+    -------
+    TransportFeedforwardLesson
+
+    Examples
+    --------
+    The contract's default slew misses by about 0.16 rad without the term (``RIGID_BODY.md``):
+
+    >>> v = transport_feedforward_values()
+    >>> v.error_with < 1e-6, round(v.error_without, 2)
+    (True, 0.16)
+    """
+    from ctrlkit.rigid_body.kinematics import mrp_error_angle, relative_mrp
+    from ctrlkit.rigid_body.scenario import RigidBodyScenario
+    from ctrlkit.simulate import simulate
+
+    base = RigidBodyScenario.slew(
+        slew_angle, axis=axis, inertia=inertia, final_time=final_time, step=step, trials=2,
+        inertia_spread=0.0, attitude_noise_std=0.0, rate_noise_std=0.0,
+    )  # fmt: skip
+    target = np.asarray(base.attitudef)
+    out = {}
+    for on in (True, False):
+        sc = base.replace(transport_feedforward=on)
+        res = simulate("open_loop", sc, trajectories=True)
+        plan = sc.nominal_plan
+        out[on] = (
+            res,
+            mrp_error_angle(relative_mrp(res.trajectories["sigma_BN"][0], target)),
+            plan.torque(res.time),
+        )
+    plan = base.nominal_plan
+    e, J0 = plan.axis, base.J0
+    T = base.horizon
+    res_on, res_off = out[True][0], out[False][0]
+    return TransportFeedforwardLesson(
+        slew_angle=plan.angle,
+        final_time=base.final_time,
+        axis=e,
+        gyroscopic_peak=float((1.5 * plan.angle / T) ** 2 * np.linalg.norm(np.cross(e, J0 @ e))),
+        error_with=float(res_on.final_attitude_error[0]),
+        rate_error_with=float(res_on.final_rate_error[0]),
+        error_without=float(res_off.final_attitude_error[0]),
+        rate_error_without=float(res_off.final_rate_error[0]),
+        cost_with=float(res_on.cost[0]),
+        cost_without=float(res_off.cost[0]),
+        time=res_on.time,
+        angle_with=out[True][1],
+        angle_without=out[False][1],
+        plan_angle=mrp_error_angle(relative_mrp(plan.attitude(res_on.time), target)),
+        torque_with=out[True][2],
+        torque_without=out[False][2],
+    )
+
+
+def transport_feedforward_lesson(
+    slew_angle: float = 1.0,
+    final_time: float = 1.0,
+    *,
+    axis=(1.0, 1.0, 1.0),
+    inertia=(1.0, 1.5, 2.0),
+    ax=None,
+) -> Figure:
+    """The open-loop slew with and without the transport-theorem term: the attitude error to the target over
+    time, and the plan torques. Parameters are those of :func:`transport_feedforward_values`; ``ax`` is a
+    sequence of two axes to draw into.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> fig = transport_feedforward_lesson(2.0, 1.5)
+    >>> len(fig.axes), fig.axes[0].get_title().startswith("Φ = 2 rad in T = 1.5 s")
+    (2, True)
+    """
+    from ctrlkit.plotting import AXIS_COLORS, _figure_axes
+
+    v = transport_feedforward_values(slew_angle, final_time, axis=axis, inertia=inertia)
+    fig, (top, bottom) = _figure_axes(ax, 2, (7, 6))
+    top.plot(v.time, v.plan_angle, "k--", lw=1.2, label="the plan")
+    top.plot(
+        v.time, v.angle_with, color="tab:orange", label=f"with ω*×J0ω*: misses by {v.error_with:.1e} rad"
+    )
+    top.plot(v.time, v.angle_without, color="tab:gray", label=f"without: misses by {v.error_without:.3f} rad")
+    for c, name in enumerate("xyz"):
+        bottom.plot(v.time, v.torque_with[:, c], color=AXIS_COLORS[c], label=f"τ*_{name} with")
+        bottom.plot(v.time, v.torque_without[:, c], ":", color=AXIS_COLORS[c], label=f"τ*_{name} without")
+    top.set_ylabel("attitude error Φ_BF [rad]")
+    bottom.set_ylabel("plan torque τ* [N·m]")
+    bottom.set_xlabel("time t [s]")
+    top.set_title(
+        f"Φ = {v.slew_angle:g} rad in T = {v.final_time:g} s, open loop, J = J0: gyroscopic peak "
+        f"{v.gyroscopic_peak:.3g} N·m"
+    )
+    for axis_ in (top, bottom):
+        axis_.grid(True, alpha=0.3)
+        axis_.legend(fontsize="small", ncols=2 if axis_ is bottom else 1)
     return fig
 
 
