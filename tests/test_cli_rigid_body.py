@@ -201,3 +201,32 @@ def test_help_lists_the_chosen_plants_options(capsys):
         cli.main(["compare", *RB, "--help"])
     text = capsys.readouterr().out
     assert "--no-transport-feedforward" in text and "--slew-axis" in text and "--noise-std" not in text
+
+
+def test_readme_rigid_body_table_is_the_commands(capsys):
+    # the README's table is regenerated from `ctrlkit compare --plant rigid-body --json` (1,000 trials,
+    # seed 0)
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    assert (
+        "    ctrlkit compare --plant rigid-body --json rb.json --plot docs/figure2_rigid_body.png" in readme
+    )
+    assert (Path(__file__).resolve().parent.parent / "docs" / "figure2_rigid_body.png").stat().st_size > 0
+    assert cli.main(["compare", *RB, "--json", "-"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    methods = list(doc["methods"])
+    assert methods == list(ck.rigid_body.METHODS) and doc["scenario"] == ck.RigidBodyScenario().to_dict()
+    rows = [
+        "| rigid body, 1,000 trials | " + " | ".join(f"`{m}`" for m in methods) + " |",
+        "| --- |" + " ---: |" * len(methods),
+    ]
+    for key, label in (
+        ("final_attitude_error", "attitude error [rad]"),
+        ("final_rate_error", "rate error [rad/s]"),
+        ("cost", "cost J"),
+    ):
+        for s in ("mean", "std"):
+            cells = " | ".join(f"{doc['methods'][m][key][s]:.4g}" for m in methods)
+            rows.append(f"| {s} {label} | {cells} |")
+    assert "\n".join(rows) + "\n" in readme
