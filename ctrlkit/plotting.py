@@ -401,13 +401,16 @@ def plot_sweep(
     unit = METRIC_UNITS.get(metric, "")
     x = np.array(values, dtype=float) if _numeric(values) else np.arange(len(values))
     if statistic == "mean":
-        for m in methods:
+        # the methods' bars side by side around each value (the points stay on it), so none hides another
+        span = float(np.ptp(x)) if x.size > 1 else 1.0
+        for n, m in enumerate(methods):
+            dodge = (n - (len(methods) - 1) / 2) * 0.012 * span
             moments = [results[v].statistics[m][metric] for v in values]
             mean = np.array([mo.mean for mo in moments], dtype=float)
             bar = np.array([mo.standard_error if errorbars == "sem" else mo.std for mo in moments])
             color = method_color(m)
             ax.plot(x, mean, "o-", color=color, label=m)
-            ax.errorbar(x, mean, yerr=bar, fmt="none", ecolor=color, capsize=3, lw=1)
+            ax.errorbar(x + dodge, mean, yerr=bar, fmt="none", ecolor=color, capsize=3, lw=1)
         what = "standard error" if errorbars == "sem" else "std over the trials"
         ax.set_ylabel(f"mean {metric.replace('_', ' ')} ± {what}" + (f" [{unit}]" if unit else ""))
     else:

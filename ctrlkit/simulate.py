@@ -200,7 +200,9 @@ class SimulationResult:
     def plot(self, trials: int = 5, ax: matplotlib.axes.Axes | None = None):
         """The time response: the nominal plan or response, and ``trials`` of the simulated trials.
 
-        Needs ``trajectories=True``. Returns the matplotlib figure.
+        Needs ``trajectories=True`` (or a :func:`replay`). For the rigid body: the attitude error angle to
+        the target, the body rates and the torques, with the plan
+        (:func:`ctrlkit.plotting.plot_time_response_rigid_body`). Returns the matplotlib figure.
         """
         from ctrlkit.plotting import plot_time_response
 
