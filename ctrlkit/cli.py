@@ -909,6 +909,26 @@ def build_parser(plant: str = PLANTS[0]) -> argparse.ArgumentParser:
     return parser
 
 
+def _parse(argv: list[str]) -> argparse.Namespace:
+    """Parse with the options of the plant ``--plant`` names; when argparse reads another plant than the
+    peek did (an abbreviated ``--pla rigid-body``), parse again with that plant's options."""
+    plant = _peek_plant(argv)
+    try:
+        args = build_parser(plant).parse_args(argv)
+    except UsageError:
+        try:
+            known, _ = build_parser(plant).parse_known_args(argv)
+        except UsageError:
+            known = None
+        other = getattr(known, "plant", plant)
+        if other == plant:
+            raise
+        return build_parser(other).parse_args(argv)
+    if getattr(args, "plant", plant) != plant:
+        args = build_parser(args.plant).parse_args(argv)
+    return args
+
+
 def _one_line(exc: BaseException) -> str:
     """The message on one line, whatever the input that went into it (newlines are shown escaped)."""
     return str(exc).replace("\r", "\\r").replace("\n", "\\n")
@@ -1000,7 +1020,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: list[str], debug: bool) -> int:
     try:
-        args = build_parser(_peek_plant(argv)).parse_args(argv)
+        args = _parse(argv)
         if args.command is None:
             raise UsageError("ctrlkit: give a command; see 'ctrlkit --help'")
         return args.run(args)

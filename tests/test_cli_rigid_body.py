@@ -230,3 +230,13 @@ def test_readme_rigid_body_table_is_the_commands(capsys):
             cells = " | ".join(f"{doc['methods'][m][key][s]:.4g}" for m in methods)
             rows.append(f"| {s} {label} | {cells} |")
     assert "\n".join(rows) + "\n" in readme
+
+
+def test_an_abbreviated_plant_flag_is_parsed_with_its_plants_options(capsys):
+    # argparse reads "--pla" as --plant for the double integrator's options; the rigid body's options are
+    # then the ones that apply, where "--pla" is ambiguous (--plan, --plant): a clear usage error, never a
+    # rigid-body run parsed with the one-axis flags
+    argv = ["compare", "--pla", "rigid-body", "--trials", "5", "--methods", "pv"]
+    assert cli.main(argv) == 2
+    assert "ambiguous option: --pla could match --plant, --plan" in capsys.readouterr().err
+    assert cli.main([*argv, "--slew-angle", "0.5"]) == 2
