@@ -930,8 +930,16 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 
 def _one_line(exc: BaseException) -> str:
-    """The message on one line, whatever the input that went into it (newlines are shown escaped)."""
-    return str(exc).replace("\r", "\\r").replace("\n", "\\n")
+    """The message on one line, whatever the input that went into it (line breaks, every character that
+    ``str.splitlines`` breaks at, are shown escaped: ``\\n``, ``\\x1c``, ``\\u2028``...)."""
+    text = str(exc)
+    for ch in _LINE_BREAKS:
+        text = text.replace(ch, repr(ch)[1:-1])
+    return text
+
+
+#: The characters ``str.splitlines`` breaks a line at.
+_LINE_BREAKS = "\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"
 
 
 #: Stand-ins for the non-ASCII characters ctrlkit prints, for terminals that cannot show them.

@@ -170,3 +170,11 @@ def test_reproduce_out_is_all_or_nothing(tmp_path, monkeypatch, capsys):
     capsys.readouterr()
     assert cli.main(["reproduce", "--trials", "4", "--quiet", "--out", str(tmp_path / "no" / "repro")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("junk", ["a\nb", "\x1c", "x\u2028y", "\x85", "\x0b"])
+def test_an_error_naming_any_line_break_stays_one_line(junk, capsys):
+    # every character str.splitlines breaks at is shown escaped, not printed
+    assert cli.main(["compare", "--trials", "3", junk]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith("error: ") and "unrecognized arguments" in err
