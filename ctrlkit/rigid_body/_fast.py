@@ -29,15 +29,23 @@ def cross(a, b):
 
 
 class Matrix:
-    """A constant 3x3 matrix prepared for ``M @ x`` on (3, m) arrays (its columns as (3, 1) arrays)."""
+    """A constant 3x3 matrix prepared for ``M @ x`` on (3, m) arrays (its columns as (3, 1) arrays).
 
-    __slots__ = ("columns", "value")
+    A diagonal matrix is one elementwise product, ``diag(M)[:, None] * x``: the same numbers as the
+    column sum (its zero terms add exactly nothing to finite values).
+    """
+
+    __slots__ = ("columns", "diagonal", "value")
 
     def __init__(self, M) -> None:
         self.value = np.asarray(M, dtype=float)
         self.columns = tuple(np.ascontiguousarray(self.value[:, j, None]) for j in range(3))
+        d = np.diag(self.value)
+        self.diagonal = None if np.any(self.value - np.diag(d)) else np.ascontiguousarray(d[:, None])
 
     def __matmul__(self, x):
+        if self.diagonal is not None:
+            return self.diagonal * x
         c0, c1, c2 = self.columns
         out = c0 * x[0]
         out += c1 * x[1]

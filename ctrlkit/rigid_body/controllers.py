@@ -132,12 +132,6 @@ def _target_quat(sigma_FN: Any) -> tuple[Array, Array]:
     return f.mrp_to_quat(sigma)
 
 
-def _relative(sigma_hat_BN, r0, r) -> tuple[Array, Array]:
-    """The quaternion of ``C_B^N C_RN^T`` from the sensed MRPs (3, m) and a reference quaternion (3, 1)."""
-    b0, b = f.mrp_to_quat(sigma_hat_BN)
-    return f.quat_relative(b0, b, r0, r)
-
-
 def _pd(K: f.Matrix, P: f.Matrix, sigma: Array, omega: Array) -> Array:
     """``-K sigma - P omega``."""
     out = K @ sigma
@@ -167,6 +161,15 @@ class RigidBodyController(abc.ABC):
     @abc.abstractmethod
     def torque(self, t: float, sigma_hat_BN: Array, omega_hat: Array, held: Any) -> Array:
         """The commanded torque (B-components, (3, m) or (3, 1)) from the sensed attitude and rate."""
+
+    # The engine's entry points: the sensed attitude as the unit quaternion ``(b0, b)`` of ``C_B^N`` (either
+    # sign), which the engine forms directly; the built-in methods work on it without the MRP round trip.
+
+    def _sample_q(self, t: float, b0: Array, b: Array, omega_hat: Array) -> Any:
+        return self.sample(t, f.quat_to_mrp(b0, b), omega_hat)
+
+    def _torque_q(self, t: float, b0: Array, b: Array, omega_hat: Array, held: Any) -> Array:
+        return self.torque(t, f.quat_to_mrp(b0, b), omega_hat, held)
 
     def __repr__(self) -> str:
         fields = ", ".join(f"{k}={val!r}" for k, val in vars(self).items() if not k.startswith("_"))
@@ -200,7 +203,10 @@ class PV(RigidBodyController):
         return cls(g.K, g.P, scenario.attitudef)
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
-        q0, q = _relative(sigma_hat_BN, self._f0, self._f)
+        return self._torque_q(t, *f.mrp_to_quat(sigma_hat_BN), omega_hat, held)
+
+    def _torque_q(self, t, b0, b, omega_hat, held):
+        q0, q = f.quat_relative(b0, b, self._f0, self._f)
         return _pd(self._K, self._P, f.quat_to_mrp(q0, q), omega_hat)
 
 
@@ -210,6 +216,7 @@ class OpenLoop(RigidBodyController):
 
     name = "open_loop"
     reads_sensors = False
+    _uses_attitude = False  # the engine need not form even the true attitude's quaternion
 
     def __init__(self, plan: RigidBodyPlan) -> None:
         self.plan = plan
@@ -222,6 +229,12 @@ class OpenLoop(RigidBodyController):
         return c
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
+        return self._values(t).torque
+
+    def _sample_q(self, t, b0, b, omega_hat):
+        return None
+
+    def _torque_q(self, t, b0, b, omega_hat, held):
         return self._values(t).torque
 
 
@@ -269,10 +282,13 @@ class RTOC(RigidBodyController):
         return c
 
     def sample(self, t, sigma_hat_BN, omega_hat):
+        return self._sample_q(t, *f.mrp_to_quat(sigma_hat_BN), omega_hat)
+
+    def _sample_q(self, t, b0, b, omega_hat):
         s, horizon = t - self.t0, self.tf - self.t0
         if abs(rtoc_determinant(s, horizon)) < self.det_threshold or s >= horizon:
             return None  # the paper's Figure A6 switch: the open-loop plan from here on
-        q0, q = _relative(sigma_hat_BN, self._f0, self._f)
+        q0, q = f.quat_relative(b0, b, self._f0, self._f)
         error = f.quat_to_rotvec(q0, q)
         # a = c1*s - c2 per axis; the re-plan is elementwise, so (3, m) arrays go through as they are
         return replan(s, horizon, error, omega_hat, 0.0, 0.0, self.solver, rows=2)
@@ -287,6 +303,9 @@ class RTOC(RigidBodyController):
             tau += f.cross(omega_hat, self._J0 @ omega_hat)
         return tau
 
+    def _torque_q(self, t, b0, b, omega_hat, held):
+        return self.torque(t, None, omega_hat, held)
+
 
 class _PlanTracker(RigidBodyController):
     """Shared constructor of the P+V loops that track the plan's attitude (not a public layer)."""
@@ -297,8 +316,11 @@ class _PlanTracker(RigidBodyController):
         self._values = _PlanCache(plan)
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
+        return self._torque_q(t, *f.mrp_to_quat(sigma_hat_BN), omega_hat, held)
+
+    def _torque_q(self, t, b0, b, omega_hat, held):
         ref = self._values(t)
-        q0, q = _relative(sigma_hat_BN, ref.q0, ref.q)
+        q0, q = f.quat_relative(b0, b, ref.q0, ref.q)
         return _pd(self._K, self._P, f.quat_to_mrp(q0, q), omega_hat)
 
 
@@ -353,8 +375,11 @@ class CLIPatch(RigidBodyController):
         return c
 
     def torque(self, t, sigma_hat_BN, omega_hat, held):
+        return self._torque_q(t, *f.mrp_to_quat(sigma_hat_BN), omega_hat, held)
+
+    def _torque_q(self, t, b0, b, omega_hat, held):
         ref = self._values(t)
-        q0, q = _relative(sigma_hat_BN, ref.q0, ref.q)
+        q0, q = f.quat_relative(b0, b, ref.q0, ref.q)
         # the relative quaternion is unit up to round-off; C = C(q) rotates R-components into B-components
         omega_r = f.quat_rotate(q0, q, ref.rate)
         domega_r = f.quat_rotate(q0, q, ref.acceleration)

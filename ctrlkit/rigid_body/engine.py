@@ -183,12 +183,23 @@ def integrate(
     continuous = scenario.update == "continuous"
     J = draws.inertia
     diagonal = draws.delta is None and not np.any(scenario.J0 - np.diag(np.diag(scenario.J0)))
+    # Euler's equation, omega' = J^-1 (tau - omega x J omega): the one place computing omega' from tau
     if diagonal:
         J_d = np.ascontiguousarray(np.diagonal(J, axis1=1, axis2=2).T)  # (3, m)
         Jinv_d = 1.0 / J_d
+        # -(J^-1 (omega x J omega))_i = g_i omega_j omega_k, (i, j, k) cyclic, g_i = (J_j - J_k) / J_i
+        gyro = np.empty((3, m))
+        for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+            gyro[i] = (J_d[j] - J_d[k]) / J_d[i]
 
         def accel(omega, tau):
-            return Jinv_d * (tau - f.cross(omega, J_d * omega))
+            out = np.empty((3, m))
+            np.multiply(omega[1], omega[2], out=out[0])
+            np.multiply(omega[2], omega[0], out=out[1])
+            np.multiply(omega[0], omega[1], out=out[2])
+            out *= gyro
+            out += Jinv_d * tau
+            return out
     else:
         J_c = np.ascontiguousarray(np.transpose(J, (1, 2, 0)))  # (3, 3, m)
         Jinv_c = np.ascontiguousarray(np.transpose(np.linalg.inv(J), (1, 2, 0)))
@@ -196,10 +207,12 @@ def integrate(
         def accel(omega, tau):
             return f.batch_matvec(Jinv_c, tau - f.cross(omega, f.batch_matvec(J_c, omega)))
 
-    def sigma_dot(sigma, omega):
-        s2 = sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]
-        sw = sigma[0] * omega[0] + sigma[1] * omega[1] + sigma[2] * omega[2]
-        return 0.25 * (1.0 - s2) * omega + 0.5 * f.cross(sigma, omega) + (0.5 * sw) * sigma
+    def dot(a, b):
+        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+    def sigma_dot(sigma, omega, c):
+        """MRP kinematics, ``c = 1 - |sigma|^2``."""
+        return (0.25 * c) * omega + 0.5 * f.cross(sigma, omega) + (0.5 * dot(sigma, omega)) * sigma
 
     def power(tau):
         return 0.5 * (tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2])
@@ -214,50 +227,67 @@ def integrate(
     if trajectories:
         sig_rec, om_rec, tau_rec = np.empty((n + 1, 3, m)), np.empty((n + 1, 3, m)), np.empty((n, 3, m))
         sig_rec[0], om_rec[0] = sigma, omega
-    torque, sample, noise = controller.torque, controller.sample, draws.noise
+    torque, sample, noise = controller._torque_q, controller._sample_q, draws.noise
     every = scenario.replan_every
     reads = getattr(controller, "reads_sensors", True)
+    uses_attitude = reads or getattr(controller, "_uses_attitude", True)
+    sensing = noise is not None and reads
+    n_rate = 0.0
+    n0 = nq = n2 = n02 = None
+
+    def attitude(sig, s2, c):
+        """The quaternion of the sensed ``C_B^N = R(n_att) C(sig)``, written out from the MRP: with
+        ``d = 1/(1 + s2)``, ``C(sig)`` is ``(c d, 2 d sig)`` and the product with the step's noise rotation
+        ``(n0, nq)`` is ``d (n0 c - 2 nq.sig, 2 n0 sig + c nq - 2 nq x sig)``."""
+        if not uses_attitude:
+            return None, None
+        d = 1.0 / (1.0 + s2)
+        if not sensing:
+            return c * d, (2.0 * d) * sig
+        p0 = n0 * c - dot(n2, sig)
+        p = n02 * sig
+        p += c * nq
+        p -= f.cross(n2, sig)
+        return p0 * d, p * d
+
+    def stage(t, sig, om, tau):
+        """Derivatives at a later stage, and its torque unless held; its ``|sig|^2`` computed once."""
+        c = 1.0 - dot(sig, sig)
+        if continuous:
+            tau = torque(t, *attitude(sig, 1.0 - c if uses_attitude else None, c), om + n_rate, held)
+        return tau, sigma_dot(sig, om, c), accel(om, tau)
+
     held = None
+    s2 = None
     with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
         for k in range(n):
             t = t0 + k * h
-            if noise is None or not reads:
-                n_rate = 0.0
-
-                def sensed(sig):
-                    return sig
-            else:
+            if sensing:  # held over the step's four stages
                 n_rate = noise[k, 3:]
                 n0, nq = f.rotvec_to_quat(noise[k, :3])
-
-                def sensed(sig, n0=n0, nq=nq):
-                    b0, b = f.mrp_to_quat(sig)
-                    return f.quat_to_mrp(*f.quat_compose(n0, nq, b0, b))
-
-            sig_hat = sensed(sigma)
+                n2, n02 = 2.0 * nq, 2.0 * n0
+            if s2 is None:
+                s2 = dot(sigma, sigma)
+            c = 1.0 - s2
+            b0, b = attitude(sigma, s2, c)
             om_hat = omega + n_rate
             if k % every == 0:
-                held = sample(t, sig_hat, om_hat)
-            tau1 = torque(t, sig_hat, om_hat, held)
-            ds1, dw1 = sigma_dot(sigma, omega), accel(omega, tau1)
-            s2, w2 = sigma + half * ds1, omega + half * dw1
-            tau2 = torque(t + half, sensed(s2), w2 + n_rate, held) if continuous else tau1
-            ds2, dw2 = sigma_dot(s2, w2), accel(w2, tau2)
-            s3, w3 = sigma + half * ds2, omega + half * dw2
-            tau3 = torque(t + half, sensed(s3), w3 + n_rate, held) if continuous else tau1
-            ds3, dw3 = sigma_dot(s3, w3), accel(w3, tau3)
-            s4, w4 = sigma + h * ds3, omega + h * dw3
-            tau4 = torque(t + h, sensed(s4), w4 + n_rate, held) if continuous else tau1
-            ds4, dw4 = sigma_dot(s4, w4), accel(w4, tau4)
+                held = sample(t, b0, b, om_hat)
+            tau1 = torque(t, b0, b, om_hat, held)
+            ds1, dw1 = sigma_dot(sigma, omega, c), accel(omega, tau1)
+            tau2, ds2, dw2 = stage(t + half, sigma + half * ds1, omega + half * dw1, tau1)
+            tau3, ds3, dw3 = stage(t + half, sigma + half * ds2, omega + half * dw2, tau1)
+            tau4, ds4, dw4 = stage(t + h, sigma + h * ds3, omega + h * dw3, tau1)
             sigma = sigma + sixth * (ds1 + ds4 + 2.0 * (ds2 + ds3))
             omega = omega + sixth * (dw1 + dw4 + 2.0 * (dw2 + dw3))
             if continuous:
                 cost = cost + sixth * (power(tau1) + power(tau4) + 2.0 * (power(tau2) + power(tau3)))
             else:
                 cost = cost + h * power(tau1)
-            norm2 = sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]
-            if np.any(norm2 > 1.0):
-                sigma = np.where(norm2 > 1.0, -sigma / norm2, sigma)
+            s2 = dot(sigma, sigma)
+            if np.any(s2 > 1.0):
+                sigma = np.where(s2 > 1.0, -sigma / s2, sigma)
+                s2 = None
             if trajectories:
                 tau_rec[k] = tau1
                 sig_rec[k + 1], om_rec[k + 1] = sigma, omega
