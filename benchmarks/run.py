@@ -12,9 +12,13 @@
 5. the time of ``import ctrlkit`` (in a fresh interpreter, best of 5);
 
 and the floating-point work per trial-step (counted, not estimated) against the machine's practical limit for
-numpy elementwise arithmetic. With ``--executor`` (needs the ``[dask]`` extra): 10^6 trials of one method on
-the local pool and on a 2-worker Dask LocalCluster, and the per-task overhead of each.
-Targets (2-core machine): (1) <= 0.1 s, (2) >= 300x, (3) <= 3 s and <= 500 MB, (5) <= 1.0 s.
+numpy elementwise arithmetic. Then the three-axis rigid body (``benchmarks/rigid_body.py``: its 6-method x
+1000-trial workload, the python-control way and the ratio, 10^6 trials of ``pv`` with peak memory and the
+floor of drawing its random numbers) and its true minimum-energy slew against ``control.optimal.solve_ocp``
+(``benchmarks/optimal_slew.py``). With ``--executor`` (needs the ``[dask]`` extra): 10^6 trials of one
+method on the local pool and on a 2-worker Dask LocalCluster, and the per-task overhead of each.
+Targets (2-core machine): (1) <= 0.1 s, (2) >= 300x, (3) <= 3 s and <= 500 MB, (5) <= 1.0 s; rigid body:
+(R1) <= 0.5 s, (R2) >= 300x, (R3) <= 15 s per method and <= 500 MB.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from ctrlkit import _engine
 
 PYTHON = sys.executable
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling benchmark modules
 
 
 def best_of(fn, repeats: int = 5) -> float:
@@ -248,8 +253,14 @@ def main(argv=None) -> int:
     baseline_trials = 10 if args.quick else 30
     methods = ck.ALL_METHODS
 
-    results: dict = {"machine": {"cores": os.cpu_count(), "python": sys.version.split()[0]}}
-    print(f"ctrlkit benchmarks on {os.cpu_count()} cores, Python {results['machine']['python']}", flush=True)
+    results: dict = {
+        "machine": {"cores": os.cpu_count(), "python": sys.version.split()[0], "load_start": os.getloadavg()}
+    }
+    print(
+        f"ctrlkit benchmarks on {os.cpu_count()} cores, Python {results['machine']['python']}, load average "
+        + " ".join(f"{x:.1f}" for x in os.getloadavg()),
+        flush=True,
+    )
 
     t3 = table3_workload()
     results["table3_s"] = t3
@@ -299,6 +310,20 @@ def main(argv=None) -> int:
     imp = import_time()
     results["import_s"] = imp
     print(f"5. import ctrlkit: {imp * 1e3:.0f} ms  [target <= 1000 ms]; sympy and control are not imported")
+
+    import optimal_slew
+    import rigid_body
+
+    print("Three-axis rigid body:", flush=True)
+    rb = rigid_body.run(quick=args.quick)
+    results["rigid_body"] = rb
+    print(rigid_body.report(rb), flush=True)
+    slew = optimal_slew.run(quick=args.quick)
+    results["optimal_slew"] = slew
+    print("Optimal slew against python-control's solve_ocp:")
+    print(optimal_slew.report(slew), flush=True)
+    results["machine"]["load_end"] = os.getloadavg()
+    print("load average at the end: " + " ".join(f"{x:.1f}" for x in os.getloadavg()))
 
     if args.executor:
         ex = executor_rows(big)

@@ -1,0 +1,208 @@
+"""The three-axis rigid body's speed, side by side with plain python-control (issue 12).
+
+    python benchmarks/rigid_body.py [--json PATH] [--quick]
+
+1. the workload: the six methods x 1000 trials of RIGID_BODY.md's default slew (h = 0.01), one worker,
+   warm, best of 5 (target <= 0.5 s);
+2. the python-control way: one ``control.input_output_response`` per trial of an ``nlsys`` holding the
+   rigid body (``ctrlkit.rigid_body.nlsys``'s plant equations, the trial's true inertia) and the method's
+   controller evaluated on the trial's noisy sensed state (each step's draw held over the step, RTOC
+   re-planning at every call as an ODE right-hand side must), python-control's default solver (RK45) on the
+   same time grid; 30 trials per method (10 with --quick), scaled to 1000 per method; the ratio (target
+   >= 300x);
+3. 10^6 trials of ``pv`` (10^5 with --quick) in a child process on every core (compare's own process pool):
+   wall time and peak resident memory of the parent and of the largest worker (target <= 15 s, <= 500 MB);
+   beside it the floor: the wall time to draw that run's random numbers alone, chunk by chunk exactly as the
+   workers draw them, on the same number of processes.
+
+``run(quick)`` returns the numbers as a dict and ``report(out)`` formats them, for benchmarks/run.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+PYTHON = sys.executable
+BIG_METHOD = "pv"
+
+
+def best_of(fn, repeats: int = 5) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+# 1 ------------------------------------------------------------------------------------------------------
+
+
+def workload() -> float:
+    import ctrlkit as ck
+    from ctrlkit.rigid_body import METHODS, RigidBodyScenario
+
+    sc = RigidBodyScenario()
+    ck.compare(METHODS, sc, progress=False, workers=1)  # warm: imports, plan caches, first allocations
+    return best_of(lambda: ck.compare(METHODS, sc, progress=False, workers=1))
+
+
+# 2 ------------------------------------------------------------------------------------------------------
+
+
+def python_control_baseline(trials: int) -> dict[str, float]:
+    """Seconds per trial, per method, with one ``input_output_response`` of an ``nlsys`` per trial."""
+    import control as ct
+
+    from ctrlkit.rigid_body import METHODS, RigidBodyScenario, engine
+    from ctrlkit.rigid_body import _fast as f
+    from ctrlkit.rigid_body.controllers import make_controller
+    from ctrlkit.rigid_body.nlsys import _plant_update
+
+    sc = RigidBodyScenario(trials=trials)
+    draws = engine.draw_blocks(sc, range(1))
+    h, t0, n = sc.step, sc.start_time, sc.steps
+    timepts = t0 + h * np.arange(n + 1)
+    x0 = np.concatenate([sc.attitude0, np.zeros(4)])
+    per_trial = {}
+    for method in METHODS:
+        ctrl = make_controller(method, sc)
+        start = time.perf_counter()
+        for i in range(trials):
+            noise = draws.noise[:, :, i]
+            params = {"inertia": draws.inertia[i]}
+
+            def update(t, x, u, params, ctrl=ctrl, noise=noise):
+                k = min(int((t - t0) / h + 1e-9), n - 1)
+                n0, nq = f.rotvec_to_quat(noise[k, :3, None])
+                b0, b = f.mrp_to_quat(x[:3, None])
+                sigma_hat = f.quat_to_mrp(*f.quat_compose(n0, nq, b0, b))
+                omega_hat = x[3:6, None] + noise[k, 3:, None]
+                held = ctrl.sample(t, sigma_hat, omega_hat)
+                tau = np.broadcast_to(ctrl.torque(t, sigma_hat, omega_hat, held), (3, 1))[:, 0]
+                return _plant_update(t, x, tau, params)
+
+            sys_ = ct.nlsys(update, None, states=7, inputs=0, outputs=7, params=params, name=f"{method}_{i}")
+            ct.input_output_response(sys_, timepts, 0, x0)
+        per_trial[method] = (time.perf_counter() - start) / trials
+    return per_trial
+
+
+# 3 ------------------------------------------------------------------------------------------------------
+
+CHILD = """
+import json, resource, sys, time
+sys.path.insert(0, sys.argv[3])
+import ctrlkit as ck
+from ctrlkit.rigid_body import RigidBodyScenario
+import rigid_body as bench
+method, trials = sys.argv[1], int(sys.argv[2])
+sc = RigidBodyScenario(trials=trials)
+start = time.perf_counter()
+res = ck.compare([method], sc, progress=False)
+wall = time.perf_counter() - start
+usage = resource.getrusage
+parent, worker = usage(resource.RUSAGE_SELF).ru_maxrss, usage(resource.RUSAGE_CHILDREN).ru_maxrss  # KiB
+floor = bench.draw_floor(sc)
+st = res.statistics[method]
+print(json.dumps({"wall": wall, "parent_mb": parent / 1024, "worker_mb": worker / 1024,
+                  "draw_floor": floor, "trials": st.trials, "cost_mean": st.cost.mean}))
+"""
+
+
+def _draw_chunks(args) -> float:
+    """Draw the given chunks one after the other into one reused buffer, as a worker does; CPU seconds."""
+    from ctrlkit.rigid_body import engine
+
+    scenario, chunks = args
+    start = time.process_time()
+    reuse = None
+    for blocks in chunks:
+        reuse = engine.draw_blocks(scenario, blocks, reuse=reuse)
+    return time.process_time() - start
+
+
+def draw_floor(scenario, workers: int | None = None, chunk_blocks: int = 16) -> float:
+    """Wall seconds to draw every random number of ``scenario`` on ``workers`` processes (the floor of any
+    engine that uses these draws), chunked as compare chunks them."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ctrlkit import _engine
+
+    workers = workers or os.cpu_count() or 1
+    chunks = _engine.chunk_ranges(scenario.trials, chunk_blocks)
+    shares = [chunks[w::workers] for w in range(workers)]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(_draw_chunks, [(scenario, [chunks[0]])] * workers))  # start and warm the workers
+        start = time.perf_counter()
+        list(pool.map(_draw_chunks, [(scenario, share) for share in shares]))
+        return time.perf_counter() - start
+
+
+def million(method: str, trials: int) -> dict[str, float]:
+    out = subprocess.run(
+        [PYTHON, "-c", CHILD, method, str(trials), str(HERE)], capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout)
+
+
+# --------------------------------------------------------------------------------------------------------
+
+
+def run(quick: bool = False) -> dict:
+    big = 10**5 if quick else 10**6
+    baseline_trials = 10 if quick else 30
+    out: dict = {"workload_s": workload()}
+    base = python_control_baseline(baseline_trials)
+    scaled = 1000 * sum(base.values())
+    out["python_control"] = {
+        "trials_per_method": baseline_trials,
+        "per_trial_s": base,
+        "scaled_6000_s": scaled,
+        "ratio": scaled / out["workload_s"],
+    }
+    out["big"] = {"method": BIG_METHOD, **million(BIG_METHOD, big)}
+    return out
+
+
+def report(out: dict) -> str:
+    pc, big = out["python_control"], out["big"]
+    trials = big["trials"]
+    lines = [
+        "R1. rigid body, 6 methods x 1000 trials (one worker, warm, best of 5): "
+        f"{out['workload_s'] * 1e3:.0f} ms  [target <= 500 ms]",
+        f"R2. python-control input_output_response of an nlsys, {pc['trials_per_method']} trials per method "
+        f"scaled to 6000: {pc['scaled_6000_s']:.1f} s; ratio {pc['ratio']:,.0f}x  [target >= 300x]",
+        "    per trial: " + ", ".join(f"{m} {1e3 * s:.0f} ms" for m, s in pc["per_trial_s"].items()),
+        f"R3. {trials:,} trials of {big['method']} ({os.cpu_count()} workers): {big['wall']:.1f} s, peak RSS "
+        f"parent {big['parent_mb']:.0f} MB + largest worker {big['worker_mb']:.0f} MB  "
+        "[targets <= 15 s, <= 500 MB]",
+        f"    floor: drawing that run's random numbers alone takes {big['draw_floor']:.1f} s "
+        f"({big['draw_floor'] / big['wall']:.0%} of the run)",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", type=Path, help="also write the numbers to this JSON file")
+    parser.add_argument("--quick", action="store_true", help="10^5 trials, 10 baseline trials per method")
+    args = parser.parse_args(argv)
+    out = run(quick=args.quick)
+    print(report(out))
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
