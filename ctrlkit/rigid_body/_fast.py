@@ -23,8 +23,10 @@ def cross(a, b):
     x = a1 * b2
     out = np.empty((3, *x.shape))
     np.subtract(x, a2 * b1, out=out[0])
-    np.subtract(a2 * b0, a0 * b2, out=out[1])
-    np.subtract(a0 * b1, a1 * b0, out=out[2])
+    np.multiply(a2, b0, out=out[1])
+    out[1] -= a0 * b2
+    np.multiply(a0, b1, out=out[2])
+    out[2] -= a1 * b0
     return out
 
 
@@ -78,7 +80,9 @@ def mrp_to_quat(sigma) -> tuple[Array, Array]:
 
 def quat_to_mrp(q0, q) -> Array:
     """The short-set MRP of ``(q0, q)``: ``sign(q0) q / (1 + |q0|)`` (finite at every attitude)."""
-    return np.copysign(1.0, q0) / (1.0 + np.abs(q0)) * q
+    scale = np.copysign(1.0, q0)
+    scale /= 1.0 + np.abs(q0)
+    return scale * q
 
 
 def quat_compose(a0, a, b0, b) -> tuple[Array, Array]:
@@ -90,14 +94,19 @@ def quat_compose(a0, a, b0, b) -> tuple[Array, Array]:
 def quat_relative(b0, b, r0, r) -> tuple[Array, Array]:
     """``q`` with ``C(q) = C(b) C(r)^T`` (``b`` relative to ``r``)."""
     q0 = b0 * r0 + (b[0] * r[0] + b[1] * r[1] + b[2] * r[2])
-    return q0, r0 * b - b0 * r + cross(b, r)
+    q = r0 * b - b0 * r  # the full broadcast shape, whichever of b and r is the (3, 1) constant
+    q += cross(b, r)
+    return q0, q
 
 
 def quat_rotate(q0, q, x) -> Array:
     """``C(q) @ x`` (q a unit quaternion; x (3, m) or a (3, 1) constant)."""
     qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
     qx = q[0] * x[0] + q[1] * x[1] + q[2] * x[2]
-    return (q0 * q0 - qq) * x + (2.0 * qx) * q - (2.0 * q0) * cross(q, x)
+    out = (q0 * q0 - qq) * x
+    out += (2.0 * qx) * q
+    out -= (2.0 * q0) * cross(q, x)
+    return out
 
 
 def quat_to_rotvec(q0, q) -> Array:

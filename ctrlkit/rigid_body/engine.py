@@ -212,7 +212,11 @@ def integrate(
 
     def sigma_dot(sigma, omega, c):
         """MRP kinematics, ``c = 1 - |sigma|^2``."""
-        return (0.25 * c) * omega + 0.5 * f.cross(sigma, omega) + (0.5 * dot(sigma, omega)) * sigma
+        out = f.cross(sigma, omega)
+        out *= 0.5
+        out += (0.25 * c) * omega
+        out += (0.5 * dot(sigma, omega)) * sigma
+        return out
 
     def power(tau):
         return 0.5 * (tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2])
@@ -248,7 +252,8 @@ def integrate(
         p = n02 * sig
         p += c * nq
         p -= f.cross(n2, sig)
-        return p0 * d, p * d
+        p *= d
+        return p0 * d, p
 
     def stage(t, sig, om, tau):
         """Derivatives at a later stage, and its torque unless held; its ``|sig|^2`` computed once."""
@@ -256,6 +261,22 @@ def integrate(
         if continuous:
             tau = torque(t, *attitude(sig, 1.0 - c if uses_attitude else None, c), om + n_rate, held)
         return tau, sigma_dot(sig, om, c), accel(om, tau)
+
+    def advance(x, dt, dx):
+        """``x + dt dx``."""
+        out = dt * dx
+        out += x
+        return out
+
+    def combine(x, d1, d2, d3, d4):
+        """RK4's ``x + h/6 (d1 + d4 + 2 (d2 + d3))``, in place in the stage derivatives."""
+        d2 += d3
+        d2 *= 2.0
+        d1 += d4
+        d1 += d2
+        d1 *= sixth
+        d1 += x
+        return d1
 
     held = None
     s2 = None
@@ -275,11 +296,11 @@ def integrate(
                 held = sample(t, b0, b, om_hat)
             tau1 = torque(t, b0, b, om_hat, held)
             ds1, dw1 = sigma_dot(sigma, omega, c), accel(omega, tau1)
-            tau2, ds2, dw2 = stage(t + half, sigma + half * ds1, omega + half * dw1, tau1)
-            tau3, ds3, dw3 = stage(t + half, sigma + half * ds2, omega + half * dw2, tau1)
-            tau4, ds4, dw4 = stage(t + h, sigma + h * ds3, omega + h * dw3, tau1)
-            sigma = sigma + sixth * (ds1 + ds4 + 2.0 * (ds2 + ds3))
-            omega = omega + sixth * (dw1 + dw4 + 2.0 * (dw2 + dw3))
+            tau2, ds2, dw2 = stage(t + half, advance(sigma, half, ds1), advance(omega, half, dw1), tau1)
+            tau3, ds3, dw3 = stage(t + half, advance(sigma, half, ds2), advance(omega, half, dw2), tau1)
+            tau4, ds4, dw4 = stage(t + h, advance(sigma, h, ds3), advance(omega, h, dw3), tau1)
+            sigma = combine(sigma, ds1, ds2, ds3, ds4)
+            omega = combine(omega, dw1, dw2, dw3, dw4)
             if continuous:
                 cost = cost + sixth * (power(tau1) + power(tau4) + 2.0 * (power(tau2) + power(tau3)))
             else:
