@@ -111,11 +111,14 @@ start = time.perf_counter()
 res = ck.compare([method], sc, progress=False)
 wall = time.perf_counter() - start
 usage = resource.getrusage
-parent, worker = usage(resource.RUSAGE_SELF).ru_maxrss, usage(resource.RUSAGE_CHILDREN).ru_maxrss  # KiB
-floor = bench.draw_floor(sc)
+me, kids = usage(resource.RUSAGE_SELF), usage(resource.RUSAGE_CHILDREN)
+parent, worker = me.ru_maxrss, kids.ru_maxrss  # KiB; RUSAGE_CHILDREN: the largest worker
+cpu = me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+floor, floor_cpu = bench.draw_floor(sc)
 st = res.statistics[method]
-print(json.dumps({"wall": wall, "parent_mb": parent / 1024, "worker_mb": worker / 1024,
-                  "draw_floor": floor, "trials": st.trials, "cost_mean": st.cost.mean}))
+print(json.dumps({"wall": wall, "cpu": cpu, "parent_mb": parent / 1024, "worker_mb": worker / 1024,
+                  "draw_floor": floor, "draw_floor_cpu": floor_cpu, "trials": st.trials,
+                  "cost_mean": st.cost.mean}))
 """
 
 
@@ -131,9 +134,9 @@ def _draw_chunks(args) -> float:
     return time.process_time() - start
 
 
-def draw_floor(scenario, workers: int | None = None, chunk_blocks: int = 16) -> float:
-    """Wall seconds to draw every random number of ``scenario`` on ``workers`` processes (the floor of any
-    engine that uses these draws), chunked as compare chunks them."""
+def draw_floor(scenario, workers: int | None = None, chunk_blocks: int = 16) -> tuple[float, float]:
+    """Wall seconds and total CPU seconds to draw every random number of ``scenario`` on ``workers``
+    processes (the floor of any engine that uses these draws), chunked as compare chunks them."""
     from concurrent.futures import ProcessPoolExecutor
 
     from ctrlkit import _engine
@@ -144,8 +147,8 @@ def draw_floor(scenario, workers: int | None = None, chunk_blocks: int = 16) -> 
     with ProcessPoolExecutor(max_workers=workers) as pool:
         list(pool.map(_draw_chunks, [(scenario, [chunks[0]])] * workers))  # start and warm the workers
         start = time.perf_counter()
-        list(pool.map(_draw_chunks, [(scenario, share) for share in shares]))
-        return time.perf_counter() - start
+        cpu = sum(pool.map(_draw_chunks, [(scenario, share) for share in shares]))
+        return time.perf_counter() - start, cpu
 
 
 def million(method: str, trials: int) -> dict[str, float]:
@@ -186,8 +189,10 @@ def report(out: dict) -> str:
         f"R3. {trials:,} trials of {big['method']} ({os.cpu_count()} workers): {big['wall']:.1f} s, peak RSS "
         f"parent {big['parent_mb']:.0f} MB + largest worker {big['worker_mb']:.0f} MB  "
         "[targets <= 15 s, <= 500 MB]",
+        f"    CPU time of all its processes {big['cpu']:.1f} s "
+        f"({big['cpu'] / os.cpu_count():.1f} s per core)",
         f"    floor: drawing that run's random numbers alone takes {big['draw_floor']:.1f} s "
-        f"({big['draw_floor'] / big['wall']:.0%} of the run)",
+        f"({big['draw_floor'] / big['wall']:.0%} of the run), CPU {big['draw_floor_cpu']:.1f} s",
     ]
     return "\n".join(lines)
 
