@@ -17,7 +17,10 @@ normal, only when ``misalignment_std > 0``; then the sensor noise as one (steps,
 array (attitude 3, rate 3), only when a noise standard deviation is non-zero. Every per-trial computation is
 elementwise, so a trial's numbers depend only on the scenario and its block.
 
-Arrays in the step loop are component-major, ``(3, m)``, with products written out by components.
+Arrays in the step loop are component-major, ``(3, m)``, with products written out by components. The sensed
+attitude is formed directly as the quaternion of ``R(n_att) C(sigma)`` from the stage's MRP (the noise
+rotation's quaternion once per step) and handed to the controller's ``_sample_q``/``_torque_q``; a controller
+that defines only ``sample``/``torque`` receives its MRP, as the contract says.
 """
 
 from __future__ import annotations
