@@ -360,3 +360,21 @@ def test_check_step_matches_an_actual_blow_up(update):
             assert not err < 1e-3, (step, err)
         else:
             assert err < 1e-6 and not run.diverged[0], (step, err)
+
+
+def test_step_check_says_each_cause_once_for_every_method():
+    # h = 0.05 is stable for every loop of the default spec but coarse: one warning naming all four
+    # feedback methods; h = 0.2 is unstable for di_patch_tuned only (K' = 4*280*J0 is the fastest loop):
+    # the error comes alone, without the coarse-step warnings of the stable methods before it
+    from ctrlkit.rigid_body.engine import check_step
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_step(RigidBodyScenario(step=0.05), METHODS)
+    assert len(caught) == 1 and issubclass(caught[0].category, ck.StepSizeWarning)
+    assert all(name in str(caught[0].message) for name in ("pv", "di_patch", "di_patch_tuned", "cli_patch"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(ValueError, match="di_patch_tuned"):
+            check_step(RigidBodyScenario(step=0.2), METHODS)
+    assert caught == []

@@ -193,3 +193,12 @@ def test_time_response_of_a_replay_and_without_trajectories():
     assert "trial 1200" in {ln.get_label() for ln in fig.axes[0].lines}
     with pytest.raises(ValueError, match="trajectories=True"):
         ck.simulate("pv", ck.RigidBodyScenario(trials=3)).plot()
+
+
+def test_recorded_signals_are_attributes_of_the_result():
+    # the plant names its recorded signals, so they read like the one-axis theta/omega/torque
+    sc = ck.RigidBodyScenario(trials=3, attitude_noise_std=0.0, rate_noise_std=0.0, inertia_spread=0.0)
+    res = ck.simulate("open_loop", sc, trajectories=True)
+    assert res.sigma_BN.shape == (3, sc.steps + 1, 3) and res.torque.shape == (3, sc.steps, 3)
+    np.testing.assert_array_equal(res.sigma_BN, res.trajectories["sigma_BN"])
+    assert ck.simulate("open_loop", sc).sigma_BN is None  # without trajectories: None, not an error

@@ -504,6 +504,7 @@ def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
     """
     h, continuous = scenario.step, scenario.update == "continuous"
     gains = scenario.gains
+    unstable, coarse = [], []  # checked for every method first: one error, or one warning, per cause
     for c in controllers:
         name = c if isinstance(c, str) else getattr(c, "name", None)
         if isinstance(c, RigidBodyController) and not isinstance(c, tuple(_classes_linear())):
@@ -519,27 +520,31 @@ def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
         def stable(step, K=K, P=P, corners=corners):
             return all(_radius(J, K, P, step, continuous) <= 1.0 + 1e-12 for J in corners)
 
+        def accurate(step, K=K, P=P, corners=corners):
+            return all(_rk4_error(J, K, P, step, scenario.horizon) <= ACCURACY for J in corners)
+
         if not stable(h):
-            raise ValueError(
-                f"step={h!r} is outside RK4's stability region for {name} (update={scenario.update!r}) at "
-                f"the "
-                f"extreme inertias of inertia_spread={scenario.inertia_spread!r}: the largest stable step is "
-                f"about {_largest(stable, h):.4g} s; use step <= that (a divisor of the horizon)"
-            )
-        if continuous:
-
-            def accurate(step, K=K, P=P, corners=corners):
-                return all(_rk4_error(J, K, P, step, scenario.horizon) <= ACCURACY for J in corners)
-
-            if not accurate(h):
-                warnings.warn(
-                    f"step={h!r} is stable but coarse for {name}: its fastest loop mode has an estimated "
-                    f"relative RK4 error above {ACCURACY:g}; a step of about {_largest(accurate, h):.3g} s "
-                    "or "
-                    "less gives 4 significant digits",
-                    StepSizeWarning,
-                    stacklevel=2,
-                )
+            unstable.append((_largest(stable, h), name))
+        elif continuous and not accurate(h):
+            coarse.append((_largest(accurate, h), name))
+    if unstable:
+        largest, name = min(unstable)
+        others = [n for _, n in unstable if n != name]
+        also = f" (also for {', '.join(others)})" if others else ""
+        raise ValueError(
+            f"step={h!r} is outside RK4's stability region for {name}{also} (update={scenario.update!r}) at "
+            f"the extreme inertias of inertia_spread={scenario.inertia_spread!r}: the largest stable step is "
+            f"about {largest:.4g} s; use step <= that (a divisor of the horizon)"
+        )
+    if coarse:
+        safe = min(step for step, _ in coarse)
+        names = ", ".join(n for _, n in coarse)
+        warnings.warn(
+            f"step={h!r} is stable but coarse for {names}: the fastest loop mode has an estimated relative "
+            f"RK4 error above {ACCURACY:g}; a step of about {safe:.3g} s or less gives 4 significant digits",
+            StepSizeWarning,
+            stacklevel=2,
+        )
 
 
 def _classes_linear():
@@ -559,6 +564,7 @@ class RigidBodyPlant(Plant):
     metrics: ClassVar[tuple[str, ...]] = METRICS
     methods: ClassVar[tuple[str, ...]] = METHODS
     all_methods: ClassVar[tuple[str, ...]] = METHODS
+    signals: ClassVar[tuple[str, ...]] = ("sigma_BN", "omega_BN_B", "torque")
 
     def make_controller(self, method, scenario):
         return make_controller(method, scenario)
