@@ -17,6 +17,10 @@ DOCS = Path(__file__).resolve().parent
 sys.path.insert(0, str(DOCS.parent))
 sys.path.insert(0, str(DOCS / "_ext"))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the kernels that myst-nb starts for the executed pages (guide/symbolic.md) import ctrlkit from this checkout
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    dict.fromkeys([str(DOCS.parent), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))])
+)
 
 import ctrlkit_docs  # noqa: E402
 
@@ -62,6 +66,8 @@ intersphinx_mapping = {
 }
 
 # --- notebooks: ctrlkit_docs runs them (in notebooks/, fast mode) before the build; myst-nb renders
+# them as they are. A page with ``mystnb: execution_mode: force`` in its front matter (guide/symbolic.md) is
+# executed by myst-nb itself, and a failing cell fails the build.
 nb_execution_mode = "off"
 nb_execution_raise_on_error = True
 myst_enable_extensions = ["dollarmath", "amsmath"]

@@ -56,6 +56,45 @@ def test_every_page_is_linked_and_the_notebooks_show_figures(site):
         assert "<img" in html, f"{notebook.name} is rendered without a figure"
     paper = (out / "paper.html").read_text(encoding="utf-8")
     assert "cells reproduce" in paper and "figure2.png" in paper
+    # the guide's index links each of its pages (the source's toctree, read back from the built page)
+    guide = (out / "guide" / "index.html").read_text(encoding="utf-8")
+    for page in sorted((ROOT / "docs" / "guide").glob("*.md")):
+        if page.stem != "index":
+            assert f'href="{page.stem}.html' in guide, page.name
+    # the notebooks page links all of them, and says which have sliders and checked exercises
+    lessons = (out / "notebooks.html").read_text(encoding="utf-8")
+    for notebook in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        assert f'href="notebooks/{notebook.stem}.html' in lessons, notebook.name
+    assert "CTRLKIT_CHECK_EXERCISES" in lessons
+
+
+def _text(path: Path) -> str:
+    """A built page's text with the tags removed and the entities of quotes and signs decoded."""
+    import html
+    import re
+
+    return html.unescape(re.sub(r"<[^>]+>", "", path.read_text(encoding="utf-8")))
+
+
+def test_the_executed_guide_pages_show_their_outputs(site):
+    out, _ = site
+    # guide/symbolic.md runs at build time: the paper's printed eq. (12) fails by residuals in omega_f, the
+    # corrected one holds (the verdicts are ctrlkit.symbolic's own, computed by the build, not pasted)
+    symbolic = _text(out / "guide" / "symbolic.html")
+    assert "2 of 9 conditions FAIL" in symbolic and "2*T*omega_f" in symbolic and "4*omega_f" in symbolic
+    assert "all conditions hold" in symbolic
+    assert "max |solve_bvp - closed form|" in symbolic
+    # guide/disturbances.md: the measured table and the closed-form checks ran
+    disturbances = _text(out / "guide" / "disturbances.html")
+    assert "d/KP = 0.00834" in disturbances and "spread ×" in disturbances
+    # guide/rigid_body.md: the executed cells, their figures and the committed Figure 2 analogue
+    rigid = (out / "guide" / "rigid_body.html").read_text(encoding="utf-8")
+    assert rigid.count("<img") >= 3 and "figure2_rigid_body.png" in rigid
+    assert "the eigenaxis plan costs 3.44 % more" in _text(out / "guide" / "rigid_body.html")
+    # the command line's reference is its --help, for each sub-command and, where the flags differ, plant
+    cli = _text(out / "guide" / "command_line.html")
+    for text in ("ctrlkit sweep", "ctrlkit compare --plant rigid-body", "--slew-angle", "--scheduler"):
+        assert text in cli, text
 
 
 def _inventory_names(path: Path) -> set[str]:
@@ -105,3 +144,17 @@ def test_every_public_name_is_in_the_api_reference(site):
                 missing.append(target)
     assert not missing, f"not in the API reference: {missing}"
     assert {f"ctrlkit.{n}" for n in ("compare", "Scenario", "lessons.gain_design_lesson")} <= documented
+
+
+def test_the_lazy_symbolic_module_is_in_the_api_reference(site):
+    # ctrlkit.symbolic is a lazy attribute (import ctrlkit does not import sympy), not in ctrlkit.__all__:
+    # it must be found as a public module all the same, and every one of its names documented
+    import ctrlkit.symbolic as symbolic
+
+    assert "symbolic" not in ctrlkit.__all__
+    assert "ctrlkit.symbolic" in [m.__name__ for m in public_modules()]
+    out, _ = site
+    documented = _inventory_names(out / "objects.inv")
+    names = {"ctrlkit.symbolic", *(f"ctrlkit.symbolic.{n}" for n in symbolic.__all__)}
+    assert names <= documented, sorted(names - documented)
+    assert {"ctrlkit.symbolic.pontryagin", "ctrlkit.symbolic.PontryaginProblem.check"} <= documented

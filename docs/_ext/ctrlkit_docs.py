@@ -12,6 +12,8 @@ At ``config-inited`` (before Sphinx looks for source files) this writes, under f
   its printed Table 3, for the paper page.
 - ``_generated/cli.md``: the ``--help`` of the command line and of each sub-command.
 - ``_generated/rigid_body.md``: the rigid-body package's docstring and names (or that it is absent).
+- ``_generated/notebooks.md``: the table of the notebooks, read from the notebooks themselves (title, whether
+  a cell draws a slider panel, whether the exercises are checked under ``CTRLKIT_CHECK_EXERCISES``).
 - ``notebooks/*.ipynb``: every notebook of ``notebooks/``, executed in a fresh kernel in its own folder with
   ``CTRLKIT_FAST=1`` and ``CTRLKIT_STATIC=1`` (no one is there to move a slider), outputs kept; myst-nb
   renders them without running them again.
@@ -195,14 +197,24 @@ def write_api_pages() -> list[str]:
 
 def write_cli_help() -> None:
     """``_generated/cli.md``: the ``--help`` of ``ctrlkit`` and of each of its sub-commands."""
-    from ctrlkit.cli import build_parser
+    from ctrlkit.cli import PLANTS, build_parser
 
-    parser = build_parser()
-    parts = ["```text", parser.format_help().rstrip(), "```", ""]
-    for action in parser._actions:  # argparse keeps its sub-commands only here
-        if isinstance(getattr(action, "choices", None), dict):
-            for name, sub in action.choices.items():
-                parts += [f"## `ctrlkit {name}`", "", "```text", sub.format_help().rstrip(), "```", ""]
+    def subcommands(plant: str) -> dict:
+        for action in build_parser(plant)._actions:  # argparse keeps its sub-commands only here
+            if isinstance(getattr(action, "choices", None), dict):
+                return action.choices
+        raise LookupError("the ctrlkit parser has no sub-commands")
+
+    parts = ["```text", build_parser().format_help().rstrip(), "```", ""]
+    by_plant = {plant: subcommands(plant) for plant in PLANTS}
+    for name, sub in by_plant[PLANTS[0]].items():
+        parts += [f"## `ctrlkit {name}`", "", "```text", sub.format_help().rstrip(), "```", ""]
+        if not any("--plant" in a.option_strings for a in sub._actions):
+            continue
+        # the scenario flags of simulate, compare and sweep are made from the --plant's scenario
+        for plant in PLANTS[1:]:
+            text = by_plant[plant][name].format_help().rstrip()
+            parts += [f"### `ctrlkit {name} --plant {plant}`", "", "```text", text, "```", ""]
     (GENERATED / "cli.md").write_text("\n".join(parts), encoding="utf-8")
 
 
@@ -226,6 +238,26 @@ def write_rigid_body() -> None:
         lines += [f"- {{py:obj}}`~{canonical(modules, n, getattr(mod, n))}.{n}`" for n in names]
         text = "\n".join(lines) + "\n"
     (GENERATED / "rigid_body.md").write_text(text, encoding="utf-8")
+
+
+def write_notebook_table() -> None:
+    """``_generated/notebooks.md``: one row per notebook of ``notebooks/``, read from the notebook."""
+    import nbformat
+
+    rows = [
+        "| notebook | title | slider panel | exercises checked under `CTRLKIT_CHECK_EXERCISES` |",
+        "| --- | --- | --- | --- |",
+    ]
+    for path in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        title = next(
+            (c.source.splitlines()[0].lstrip("# ") for c in nb.cells if c.cell_type == "markdown"), path.stem
+        )
+        code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+        panel = "yes" if "interact(" in code else "no"
+        checked = "yes" if "CTRLKIT_CHECK_EXERCISES" in code else "**no**"
+        rows.append(f"| [{path.stem}](notebooks/{path.stem}.ipynb) | {title} | {panel} | {checked} |")
+    (GENERATED / "notebooks.md").write_text("\n".join(rows) + "\n", encoding="utf-8")
 
 
 # ----------------------------------------------------------------------------------- the paper's numbers
@@ -335,6 +367,7 @@ def _on_config_inited(app, config) -> None:
     write_api_pages()
     write_cli_help()
     write_rigid_body()
+    write_notebook_table()
     write_reproduction()
     execute_notebooks()
 
