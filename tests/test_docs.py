@@ -146,6 +146,24 @@ def test_every_public_name_is_in_the_api_reference(site):
     assert {f"ctrlkit.{n}" for n in ("compare", "Scenario", "lessons.gain_design_lesson")} <= documented
 
 
+def test_the_hand_written_pages_have_no_broken_python_references(site):
+    # the build is not nitpicky (a docstring's private name renders as plain text), but on the pages written
+    # by hand every {func}`...`/{class}`...` must resolve: to a ctrlkit page or, through the offline
+    # inventories of docs/_inventories, to numpy, scipy, matplotlib, python-control or Python
+    import re
+
+    out, _ = site
+    unresolved = {}
+    pages = [out / "index.html", out / "getting_started.html", out / "paper.html", out / "notebooks.html"]
+    for page in [*pages, *sorted((out / "guide").glob("*.html"))]:
+        html = page.read_text(encoding="utf-8")
+        every = re.findall(r'(<a [^>]*>)?<code class="xref py[^"]*"><span class="pre">([^<]*)</span>', html)
+        broken = [name for link, name in every if not link]
+        if broken:
+            unresolved[page.relative_to(out).as_posix()] = broken
+    assert not unresolved, unresolved
+
+
 def test_the_lazy_symbolic_module_is_in_the_api_reference(site):
     # ctrlkit.symbolic is a lazy attribute (import ctrlkit does not import sympy), not in ctrlkit.__all__:
     # it must be found as a public module all the same, and every one of its names documented
