@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator
-from concurrent.futures import Executor
+from collections import OrderedDict
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, Future
 from typing import Any
 
-__all__ = ["dask_executor"]
+__all__ = ["DaskExecutor", "dask_executor"]
 
 #: Dask's nannies start workers with MALLOC_TRIM_THRESHOLD_=65536, which also freezes glibc's mmap threshold
 #: at 128 KiB: every temporary array of a chunk (16,384 doubles) is then mmap'ed and unmapped, and the engine
@@ -40,7 +41,7 @@ def dask_executor(address: str = "local", **cluster_options: Any) -> Iterator[Ex
     Yields
     ------
     concurrent.futures.Executor
-        ``Client.get_executor()``: give it to :func:`ctrlkit.compare` or :func:`ctrlkit.sweep`.
+        A :class:`DaskExecutor` on the client: give it to :func:`ctrlkit.compare` or :func:`ctrlkit.sweep`.
 
     Raises
     ------
@@ -81,8 +82,70 @@ def dask_executor(address: str = "local", **cluster_options: Any) -> Iterator[Ex
             )
         client = Client(address)
     try:
-        yield client.get_executor()
+        yield DaskExecutor(client)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+#: Arguments sent inline with every task; anything else is scattered to the cluster once.
+_INLINE = (bool, int, float, complex, str, bytes, range, type(None))
+
+
+class DaskExecutor(Executor):
+    """``Client.get_executor(pure=False)`` that ships each large argument to the cluster once, not per task.
+
+    A Monte Carlo run submits one task per chunk, all with the same scenario and controllers: sent inline,
+    they would be serialized and sent again with every task (a rigid-body RTOC carries a 60 kB plan table;
+    200 such tasks took 12 s to submit on 2 cores). Here every argument that is not a plain scalar or a
+    ``range`` is scattered once, on its first use, and later tasks given the same object (the same ``id``,
+    which stays unique because the object is kept alive) refer to the data already on the cluster. The
+    last ``keep`` objects are remembered; an older one is scattered again if it comes back. Arguments must
+    not be mutated between submissions (ctrlkit's are frozen). ``pure=False``: every task is distinct, so
+    a run started right after a cancelled one never meets the cancelled tasks' keys.
+
+    Parameters
+    ----------
+    client : distributed.Client
+        The client to submit through; it is used, not closed.
+    keep : int, default 64
+        How many scattered objects to remember.
+    """
+
+    def __init__(self, client: Any, keep: int = 64) -> None:
+        self.client = client
+        self._inner = client.get_executor(pure=False)
+        self._keep = keep
+        self._shipped: OrderedDict[int, tuple[Any, Any]] = OrderedDict()
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        args = tuple(self._ship(a) for a in args)
+        kwargs = {k: self._ship(v) for k, v in kwargs.items()}
+        return self._inner.submit(fn, *args, **kwargs)
+
+    def _ship(self, obj: Any) -> Any:
+        if isinstance(obj, _INLINE):
+            return obj
+        hit = self._shipped.get(id(obj))
+        if hit is not None and hit[0] is obj:
+            self._shipped.move_to_end(id(obj))
+            return hit[1]
+        # a one-element list: scatter would split a dict or a list into one future per item
+        try:
+            (remote,) = self.client.scatter([obj], hash=False)
+        except Exception as exc:
+            from ctrlkit.montecarlo import WorkerError
+
+            raise WorkerError(
+                f"could not send a {type(obj).__name__} to the Dask cluster (do its workers have the same "
+                f"ctrlkit and dependencies as this process?): {type(exc).__name__}: {exc}"
+            ) from exc
+        self._shipped[id(obj)] = (obj, remote)
+        while len(self._shipped) > self._keep:
+            self._shipped.popitem(last=False)
+        return remote
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._inner.shutdown(wait=wait)
+        self._shipped.clear()

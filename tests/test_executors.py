@@ -208,61 +208,7 @@ def test_dask_executor_without_dask_is_one_line(monkeypatch):
     assert "\n" not in message and "python -m pip install 'ctrlkit[dask]'" in message
 
 
-# --- Dask (skipped cleanly without it) ---------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def threaded_client():
-    distributed = pytest.importorskip("distributed")
-    client = distributed.Client(processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0")
-    yield client
-    client.close()
-
-
-def test_dask_threads_give_the_same_bits(threaded_client, reference, reference_sweep):
-    ex = threaded_client.get_executor()
-    _same(ck.compare(METHODS, SC, executor=ex, chunk_blocks=2, progress=False), reference)
-    runs = ck.sweep("noise_std", [0.0, 0.02], METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
-    for value, res in runs.items():
-        _same(res, reference_sweep[value])
-
-
-def test_dask_failing_worker_surfaces(threaded_client):
-    ex = threaded_client.get_executor()
-    with pytest.raises(ck.WorkerError, match=r"method 'bad' failed on trials 2048\.\.2099"):
-        ck.compare({"bad": _Failing()}, ck.Scenario(trials=2100), executor=ex, chunk_blocks=1, progress=False)
-
-
-@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
-def test_dask_ctrl_c_cancels_every_submitted_future(threaded_client):
-    ex = threaded_client.get_executor()
-    sc = ck.Scenario(trials=1_000_000)
-    sent = _interrupt_after(1.0)
-    with pytest.raises(KeyboardInterrupt):
-        ck.compare(["rtoc_cli_patch"], sc, executor=ex, chunk_blocks=2, progress=False)
-    assert sent
-    # the scheduler drops every task: nothing left processing on any worker, no future pending
-
-    def pending():
-        return [k for k, f in threaded_client.futures.items() if f.status not in ("cancelled", "error")]
-
-    deadline = time.monotonic() + 5
-    while time.monotonic() < deadline:
-        if not any(threaded_client.processing().values()) and not pending():
-            break
-        time.sleep(0.05)
-    assert not any(threaded_client.processing().values())
-    assert not pending()
-
-
-def test_dask_local_cluster_of_processes_gives_the_same_bits(reference, reference_sweep):
-    pytest.importorskip("distributed")
-    with ck.dask_executor("local", n_workers=2) as ex:
-        res = ck.compare(METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
-        runs = ck.sweep("noise_std", [0.0, 0.02], METHODS, SC, executor=ex, chunk_blocks=2, progress=False)
-    _same(res, reference)
-    for value, r in runs.items():
-        _same(r, reference_sweep[value])
+# Dask: tests/test_dask_executors.py
 
 
 def test_unknown_options_are_type_errors_naming_them():
