@@ -5,7 +5,7 @@ underscore is private.
 """
 
 from ctrlkit import lessons, paper, plotting, rigid_body
-from ctrlkit._executors import dask_executor
+from ctrlkit._executors import DaskExecutor, dask_executor
 from ctrlkit._plant import DoubleIntegratorPlant, Plant, StepSizeWarning, plant_for
 from ctrlkit._stats import MethodStatistics, Moments
 from ctrlkit.controllers import (
@@ -68,6 +68,7 @@ __all__ = [
     "Controller",
     "DIPatch",
     "DIPatchTuned",
+    "DaskExecutor",
     "DivergenceWarning",
     "DoubleIntegratorPlant",
     "EigenaxisPlan",

@@ -41,7 +41,8 @@ def dask_executor(address: str = "local", **cluster_options: Any) -> Iterator[Ex
     Yields
     ------
     concurrent.futures.Executor
-        A :class:`DaskExecutor` on the client: give it to :func:`ctrlkit.compare` or :func:`ctrlkit.sweep`.
+        A :class:`~ctrlkit.DaskExecutor` on the client: give it to :func:`ctrlkit.compare` or
+        :func:`ctrlkit.sweep`.
 
     Raises
     ------
@@ -111,6 +112,13 @@ class DaskExecutor(Executor):
         The client to submit through; it is used, not closed.
     keep : int, default 64
         How many scattered objects to remember.
+
+    Examples
+    --------
+    >>> import ctrlkit as ck
+    >>> from distributed import Client  # doctest: +SKIP
+    >>> with Client("tcp://127.0.0.1:8786") as client:  # doctest: +SKIP
+    ...     res = ck.compare(["rtoc"], ck.RigidBodyScenario(trials=10**5), executor=ck.DaskExecutor(client))
     """
 
     def __init__(self, client: Any, keep: int = 64) -> None:

@@ -57,7 +57,7 @@ def references():
 def threaded():
     """A Client whose two workers are threads of this process."""
     client = distributed.Client(processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0")
-    yield ck._executors.DaskExecutor(client), client
+    yield ck.DaskExecutor(client), client
     client.close()
 
 
