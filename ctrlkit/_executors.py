@@ -128,6 +128,7 @@ class DaskExecutor(Executor):
         self._shipped: OrderedDict[int, tuple[Any, Any]] = OrderedDict()
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        """Run ``fn`` with these arguments on the cluster (large ones shipped once); a ``Future`` of it."""
         args = tuple(self._ship(a) for a in args)
         kwargs = {k: self._ship(v) for k, v in kwargs.items()}
         return self._inner.submit(fn, *args, **kwargs)
@@ -155,5 +156,7 @@ class DaskExecutor(Executor):
         return remote
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        self._inner.shutdown(wait=wait)
+        """Stop taking tasks; wait for the submitted ones, or (``wait=False`` or ``cancel_futures=True``)
+        cancel them. The client stays open."""
+        self._inner.shutdown(wait=wait and not cancel_futures)
         self._shipped.clear()
