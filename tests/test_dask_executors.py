@@ -277,8 +277,7 @@ def test_cli_scheduler_local_gives_the_json_of_one_worker(scheduler_flag):
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_cli_ctrl_c_of_a_distributed_run_exits_130_leaving_no_process(scheduler_flag):
-    import psutil
-
+    psutil = pytest.importorskip("psutil")
     proc = _cli("compare", "--methods", "rtoc", "--trials", "4000000", "--scheduler", "local", "--quiet")
     me = psutil.Process(proc.pid)
     deadline = time.monotonic() + 60
