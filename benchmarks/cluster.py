@@ -8,7 +8,8 @@ and run one small comparison), then timed, best of 2:
 
 1. ``--trials`` trials (default 10^6) of one method (default ``rtoc``), default chunks (16 blocks per task);
 2. the overhead per task: 256 one-block tasks whose compute is negligible (open loop, 2 steps, no noise),
-   wall time divided by 256 (scheduler round trip, pickling the scenario and controllers, merging).
+   wall time divided by 256 (scheduler round trip, pickling the scenario and controllers, merging);
+3. for comparison, the same on the local process pool (``workers=`` the number of cores, no Dask).
 
 Also prints the 1-minute load average before and after, since the machine may be shared. ``run.py
 --executor`` can call :func:`cluster_rows`. Needs the ``[dask]`` extra.
@@ -39,8 +40,8 @@ def best_of(fn, repeats: int = 2) -> float:
 def cluster_rows(
     trials: int = 10**6, method: str = "rtoc", workers: tuple[int, ...] = (1, 4)
 ) -> dict[str, dict[str, float]]:
-    """For each worker count: ``{"seconds": ..., "task_ms": ...}`` (see the module docstring), plus
-    ``"speedup"``: the first count's time over each count's time."""
+    """For each worker count, and for the local pool (``"local"``): ``{"seconds": ..., "task_ms": ...}``
+    (see the module docstring), plus ``"speedup"``: the first count's time over each row's time."""
     sc = ck.Scenario(trials=trials)
     tiny = ck.Scenario(trials=256 * _engine.RNG_BLOCK, step=0.5, noise_std=0.0)
     rows: dict[str, dict[str, float]] = {}
@@ -52,6 +53,11 @@ def cluster_rows(
                 lambda ex=ex: ck.compare(["open_loop"], tiny, executor=ex, chunk_blocks=1, progress=False)
             )
         rows[str(n)] = {"seconds": seconds, "task_ms": 1e3 * task / 256}
+    cores = os.cpu_count() or 1
+    ck.compare([method], ck.Scenario(trials=50_000), workers=cores, progress=False)  # warm the pool's path
+    seconds = best_of(lambda: ck.compare([method], sc, workers=cores, progress=False))
+    task = best_of(lambda: ck.compare(["open_loop"], tiny, workers=cores, chunk_blocks=1, progress=False))
+    rows["local"] = {"seconds": seconds, "task_ms": 1e3 * task / 256}
     first = rows[str(workers[0])]["seconds"]
     for row in rows.values():
         row["speedup"] = first / row["seconds"]
@@ -70,8 +76,9 @@ def main(argv=None) -> int:
     load1 = os.getloadavg()[0]
     print(f"{os.cpu_count()} cores; 1-minute load average {load0:.2f} before, {load1:.2f} after")
     for n, row in rows.items():
+        where = f"local pool, {os.cpu_count()} processes" if n == "local" else f"LocalCluster, {n} worker(s)"
         print(
-            f"LocalCluster, {n} worker(s): {args.trials:,} trials of {args.method} {row['seconds']:.2f} s "
+            f"{where}: {args.trials:,} trials of {args.method} {row['seconds']:.2f} s "
             f"(speed-up {row['speedup']:.2f}x); overhead per task {row['task_ms']:.2f} ms"
         )
     if args.json:
