@@ -20,13 +20,23 @@ def cross(a, b):
     """``a x b`` for (3, ...) arrays (either may be a (3, 1) constant)."""
     a0, a1, a2 = a
     b0, b1, b2 = b
-    x = a1 * b2
-    out = np.empty((3, *x.shape))
-    np.subtract(x, a2 * b1, out=out[0])
+    out = np.empty((3, *np.broadcast_shapes(np.shape(a0), np.shape(b0))))
+    tmp = np.empty(out.shape[1:])  # one scratch row for the three subtrahends (no temporaries)
+    np.multiply(a1, b2, out=out[0])
+    out[0] -= np.multiply(a2, b1, out=tmp)
     np.multiply(a2, b0, out=out[1])
-    out[1] -= a0 * b2
+    out[1] -= np.multiply(a0, b2, out=tmp)
     np.multiply(a0, b1, out=out[2])
-    out[2] -= a1 * b0
+    out[2] -= np.multiply(a1, b0, out=tmp)
+    return out
+
+
+def dot(a, b):
+    """``a . b`` summed as ``(a0 b0 + a1 b1) + a2 b2`` for (3, ...) arrays, without temporaries."""
+    out = a[0] * b[0]
+    tmp = np.multiply(a[1], b[1])
+    out += tmp
+    out += np.multiply(a[2], b[2], out=tmp)
     return out
 
 
@@ -73,7 +83,7 @@ def batch_matvec(M: Array, x) -> Array:
 
 def mrp_to_quat(sigma) -> tuple[Array, Array]:
     """``(beta0, beta)`` of MRPs (3, m); ``beta0`` may be negative (long-set input)."""
-    s2 = sigma[0] * sigma[0] + sigma[1] * sigma[1] + sigma[2] * sigma[2]
+    s2 = dot(sigma, sigma)
     d = 1.0 / (1.0 + s2)
     return (1.0 - s2) * d, (2.0 * d) * sigma
 
@@ -87,13 +97,13 @@ def quat_to_mrp(q0, q) -> Array:
 
 def quat_compose(a0, a, b0, b) -> tuple[Array, Array]:
     """``q`` with ``C(q) = C(a) C(b)``."""
-    q0 = a0 * b0 - (a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+    q0 = a0 * b0 - dot(a, b)
     return q0, a0 * b + b0 * a - cross(a, b)
 
 
 def quat_relative(b0, b, r0, r) -> tuple[Array, Array]:
     """``q`` with ``C(q) = C(b) C(r)^T`` (``b`` relative to ``r``)."""
-    q0 = b0 * r0 + (b[0] * r[0] + b[1] * r[1] + b[2] * r[2])
+    q0 = b0 * r0 + dot(b, r)
     q = r0 * b - b0 * r  # the full broadcast shape, whichever of b and r is the (3, 1) constant
     q += cross(b, r)
     return q0, q
@@ -101,8 +111,8 @@ def quat_relative(b0, b, r0, r) -> tuple[Array, Array]:
 
 def quat_rotate(q0, q, x) -> Array:
     """``C(q) @ x`` (q a unit quaternion; x (3, m) or a (3, 1) constant)."""
-    qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
-    qx = q[0] * x[0] + q[1] * x[1] + q[2] * x[2]
+    qq = dot(q, q)
+    qx = dot(q, x)
     out = (q0 * q0 - qq) * x
     out += (2.0 * qx) * q
     out -= (2.0 * q0) * cross(q, x)
@@ -112,7 +122,7 @@ def quat_rotate(q0, q, x) -> Array:
 def quat_to_rotvec(q0, q) -> Array:
     """The rotation vector ``Phi e``, ``Phi`` in ``[0, pi]``, of a unit quaternion."""
     sign = np.copysign(1.0, q0)
-    n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+    n = np.sqrt(dot(q, q))
     a0 = np.abs(q0)
     small = n < 1e-6
     # 2 atan2(n, a0)/n, and its series 2/a0 (1 - (n/a0)^2/3) where n is tiny (a0 ~ 1 there)
@@ -125,4 +135,12 @@ def quat_to_rotvec(q0, q) -> Array:
 def rotvec_to_quat(v) -> tuple[Array, Array]:
     """The quaternion of the frame rotation ``R(v)`` (v (3, m)): ``(cos(|v|/2), sin(|v|/2) v/|v|)``."""
     phi = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    return np.cos(0.5 * phi), (0.5 * np.sinc(phi / (2.0 * np.pi))) * v
+    x = phi / (2.0 * np.pi)
+    if x.all():  # np.sinc(x) without its zero guard: sin(pi x) / (pi x)
+        y = np.pi * x
+        s = np.sin(y)
+        s /= y
+    else:
+        s = np.sinc(x)
+    s *= 0.5
+    return np.cos(0.5 * phi), s * v

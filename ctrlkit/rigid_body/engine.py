@@ -274,8 +274,7 @@ def integrate(
         def accel(omega, tau):
             return undisturbed(omega, tau + d_B)
 
-    def dot(a, b):
-        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    dot = f.dot
 
     def sigma_dot(sigma, omega, c):
         """MRP kinematics, ``c = 1 - |sigma|^2``."""
@@ -286,7 +285,7 @@ def integrate(
         return out
 
     def power(tau):
-        return 0.5 * (tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2])
+        return 0.5 * dot(tau, tau)
 
     sigma = np.empty((3, m))
     sigma0 = np.array(scenario.attitude0)
