@@ -90,3 +90,61 @@ def normal_range(what: str, **values: float) -> None:
             f"{what}: {shown} is outside the range of float arithmetic (2.2e-308 to 1.8e308), where the "
             "result would lose digits silently; rescale time or inertia"
         )
+
+
+#: Upper bounds that keep a run finite in time: beyond them a Monte Carlo would take hours (every plant).
+MAX_TRIALS = 10**9
+MAX_STEPS = 10**7
+
+
+def trials(value: Any) -> int:
+    """A Monte Carlo's trial count: an integer in [2, MAX_TRIALS] (a standard deviation needs two)."""
+    n = integer("trials", value, 2)
+    if n > MAX_TRIALS:
+        raise ValueError(
+            f"trials must be at most {MAX_TRIALS:.0e} (a longer run would take hours), got {value!r}"
+        )
+    return n
+
+
+def time_grid(step: Any, horizon: float, replan_interval: Any) -> tuple[float, float | None]:
+    """``(step, replan_interval)`` checked against the horizon: a step > 0 dividing it into at most
+    :data:`MAX_STEPS` whole steps, and a re-plan interval (None: every step) that is a whole multiple of the
+    step and at most the horizon."""
+    h = positive("step", step)
+    if not math.isfinite(horizon) or not math.isfinite(horizon / h):
+        raise ValueError(
+            f"final_time - start_time = {horizon!r} with step={step!r} is not a finite number of steps"
+        )
+    if horizon / h > MAX_STEPS + 0.5:
+        raise ValueError(
+            f"step={step!r} gives {horizon / h:.3g} steps over the horizon {horizon!r}; "
+            f"at most {MAX_STEPS:.0e} are allowed: use a larger step"
+        )
+    n = round(horizon / h)
+    if n < 1 or abs(n * h - horizon) > 1e-9 * horizon:
+        best = horizon / max(n, 1)
+        raise ValueError(
+            f"step={step!r} does not divide the horizon {horizon!r} into whole steps; the nearest "
+            f"valid step is {best!r} ({max(n, 1)} steps)"
+        )
+    if replan_interval is None:
+        return h, None
+    interval = positive("replan_interval", replan_interval)
+    if interval > horizon * (1 + 1e-12):
+        raise ValueError(f"replan_interval must be at most the horizon {horizon!r}, got {replan_interval!r}")
+    ratio = interval / h
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(
+            f"replan_interval={replan_interval!r} must be a whole multiple of "
+            f"step={step!r}; the nearest is {max(1, round(ratio)) * h!r}"
+        )
+    return h, interval
+
+
+def spread(value: Any) -> float:
+    """``inertia_spread``: a fraction in [0, 1)."""
+    s = finite("inertia_spread", value)
+    if not 0 <= s < 1:
+        raise ValueError(f"inertia_spread must lie in [0, 1), got {value!r}")
+    return s

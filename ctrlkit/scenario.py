@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,9 +14,7 @@ __all__ = ["PAPER_SPEC", "UPDATE_MODES", "Scenario"]
 
 #: The paper's gain specification (sec. 2.1): xi = 0.7, ts = 0.6 s, ts = 4.6/(xi*wn).
 PAPER_SPEC = {"damping_ratio": 0.7, "settling_time": 0.6, "settling_rule": 4.6}
-#: Upper bounds that keep a run finite in time: beyond them a Monte Carlo would take hours.
-MAX_TRIALS = 10**9
-MAX_STEPS = 10**7
+MAX_TRIALS, MAX_STEPS = v.MAX_TRIALS, v.MAX_STEPS
 #: "continuous": controls evaluated at every RK4 stage (Simulink's continuous blocks); "zoh": computed at
 #: each step's start and held over the step.
 UPDATE_MODES = ("continuous", "zoh")
@@ -121,12 +118,7 @@ class Scenario:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "trials", v.integer("trials", self.trials, 2))
-        if self.trials > MAX_TRIALS:
-            raise ValueError(
-                f"trials must be at most {MAX_TRIALS:.0e} (a longer run would take hours), "
-                f"got {self.trials!r}"
-            )
+        set_(self, "trials", v.trials(self.trials))
         set_(self, "seed", v.integer("seed", self.seed, 0))
         for name in ("start_time", "final_time", "theta0", "omega0", "thetaf", "omegaf"):
             set_(self, name, v.finite(name, getattr(self, name)))
@@ -135,31 +127,13 @@ class Scenario:
                 f"final_time must be greater than start_time, got start_time={self.start_time!r}, "
                 f"final_time={self.final_time!r}"
             )
-        set_(self, "step", v.positive("step", self.step))
         horizon = self.final_time - self.start_time
-        if not math.isfinite(horizon) or not math.isfinite(horizon / self.step):
-            raise ValueError(
-                f"final_time - start_time = {horizon!r} with step={self.step!r} is not a finite number "
-                "of steps"
-            )
-        if horizon / self.step > MAX_STEPS + 0.5:
-            raise ValueError(
-                f"step={self.step!r} gives {horizon / self.step:.3g} steps over the horizon {horizon!r}; "
-                f"at most {MAX_STEPS:.0e} are allowed: use a larger step"
-            )
-        n = round(horizon / self.step)
-        if n < 1 or abs(n * self.step - horizon) > 1e-9 * horizon:
-            best = horizon / max(n, 1)
-            raise ValueError(
-                f"step={self.step!r} does not divide the horizon {horizon!r} into whole steps; the nearest "
-                f"valid step is {best!r} ({max(n, 1)} steps)"
-            )
+        step, interval = v.time_grid(self.step, horizon, self.replan_interval)
+        set_(self, "step", step)
+        set_(self, "replan_interval", interval)
         set_(self, "noise_std", v.nonnegative("noise_std", self.noise_std))
         set_(self, "inertia", v.positive("inertia", self.inertia))
-        spread = v.finite("inertia_spread", self.inertia_spread)
-        if not 0 <= spread < 1:
-            raise ValueError(f"inertia_spread must lie in [0, 1), got {self.inertia_spread!r}")
-        set_(self, "inertia_spread", spread)
+        set_(self, "inertia_spread", v.spread(self.inertia_spread))
         # the same rule as specs, filters and plant: KP > 0 (without it cli_patch's filter divides by 0 and
         # the loop does not hold its angle), KV >= 0
         if self.kp is not None:
@@ -170,19 +144,6 @@ class Scenario:
         set_(self, "det_threshold", v.nonnegative("det_threshold", self.det_threshold))
         v.choice("update", self.update, UPDATE_MODES)
         v.choice("rtoc_solver", self.rtoc_solver, RTOC_SOLVERS)
-        if self.replan_interval is not None:
-            interval = v.positive("replan_interval", self.replan_interval)
-            if interval > horizon * (1 + 1e-12):
-                raise ValueError(
-                    f"replan_interval must be at most the horizon {horizon!r}, got {self.replan_interval!r}"
-                )
-            ratio = interval / self.step
-            if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-                raise ValueError(
-                    f"replan_interval={self.replan_interval!r} must be a whole multiple of "
-                    f"step={self.step!r}; the nearest is {max(1, round(ratio)) * self.step!r}"
-                )
-            set_(self, "replan_interval", interval)
         set_(self, "disturbance_torque", v.finite("disturbance_torque", self.disturbance_torque))
         set_(self, "disturbance_std", v.nonnegative("disturbance_std", self.disturbance_std))
         set_(self, "sensor_bias", v.pair("sensor_bias", self.sensor_bias))

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import ctrlkit as ck
 from ctrlkit.rigid_body.scenario import RigidBodyScenario
 from ctrlkit.specs import SecondOrderSpec, design_pv
 
@@ -91,3 +92,22 @@ def test_slew_validation():
         RigidBodyScenario.slew(1.0, attitudef=(0, 0, 0))
     with pytest.raises(TypeError, match="unexpected keyword"):
         RigidBodyScenario(trails=3)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("step", 0.3, "does not divide the horizon"),
+        ("step", 1e-9, r"at most 1e\+07 are allowed"),
+        ("replan_interval", 0.015, "whole multiple of step"),
+        ("replan_interval", 2.0, "at most the horizon"),
+        ("inertia_spread", 1.0, r"inertia_spread must lie in \[0, 1\)"),
+        ("kp_tuned", 0.0, "kp_tuned must be > 0"),
+        ("trials", 1, "trials must be an integer >= 2"),
+    ],
+)
+def test_both_scenarios_refuse_the_same_number_with_the_same_words(field, value, message):
+    # issue 11: the same validation rule for the same kind of number everywhere (one shared validator)
+    for cls in (ck.Scenario, ck.RigidBodyScenario):
+        with pytest.raises(ValueError, match=message):
+            cls(**{field: value})

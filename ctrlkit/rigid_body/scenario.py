@@ -30,8 +30,7 @@ UPDATE_MODES = ("continuous", "zoh")
 PLANS = ("eigenaxis", "optimal")
 #: The paper's settling rule ts = 4.6/(xi*wn) (ctrlkit.specs.PAPER_SETTLING_RULE).
 SETTLING_RULE = 4.6
-MAX_TRIALS = 10**9
-MAX_STEPS = 10**7
+MAX_TRIALS, MAX_STEPS = v.MAX_TRIALS, v.MAX_STEPS
 
 _DEFAULT_AXIS = np.ones(3) / math.sqrt(3.0)
 _DEFAULT_ATTITUDEF = tuple(float(x) for x in math.tan(0.25) * _DEFAULT_AXIS)
@@ -169,27 +168,14 @@ class RigidBodyScenario:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "trials", v.integer("trials", self.trials, 2))
-        if self.trials > MAX_TRIALS:
-            raise ValueError(f"trials must be at most {MAX_TRIALS:.0e}, got {self.trials!r}")
+        set_(self, "trials", v.trials(self.trials))
         set_(self, "seed", v.integer("seed", self.seed, 0))
         start, final = _checks.times(self.start_time, self.final_time, ("start_time", "final_time"))
         set_(self, "start_time", start)
         set_(self, "final_time", final)
-        set_(self, "step", v.positive("step", self.step))
-        horizon = final - start
-        if not math.isfinite(horizon / self.step) or horizon / self.step > MAX_STEPS + 0.5:
-            raise ValueError(
-                f"step={self.step!r} gives {horizon / self.step:.3g} steps over the horizon {horizon!r}; "
-                f"at most {MAX_STEPS:.0e} are allowed: use a larger step"
-            )
-        n = round(horizon / self.step)
-        if n < 1 or abs(n * self.step - horizon) > 1e-9 * horizon:
-            best = horizon / max(n, 1)
-            raise ValueError(
-                f"step={self.step!r} does not divide the horizon {horizon!r} into whole steps; the nearest "
-                f"valid step is {best!r} ({max(n, 1)} steps)"
-            )
+        step, interval = v.time_grid(self.step, final - start, self.replan_interval)
+        set_(self, "step", step)
+        set_(self, "replan_interval", interval)
         for name in ("attitude0", "attitudef"):
             set_(self, name, _checks.vector3(name, getattr(self, name)))
         for name in ("rate0", "ratef"):
@@ -204,17 +190,14 @@ class RigidBodyScenario:
         if np.shape(inertia) == (9,):
             inertia = np.reshape(inertia, (3, 3))
         set_(self, "inertia", _checks.inertia3("inertia", inertia))
-        spread = v.finite("inertia_spread", self.inertia_spread)
-        if not 0 <= spread < 1:
-            raise ValueError(f"inertia_spread must lie in [0, 1), got {self.inertia_spread!r}")
-        set_(self, "inertia_spread", spread)
+        set_(self, "inertia_spread", v.spread(self.inertia_spread))
         for name in ("misalignment_std", "attitude_noise_std", "rate_noise_std"):
             set_(self, name, v.nonnegative(name, getattr(self, name)))
         # the spec validates damping_ratio and settling_time with the one-axis messages
         SecondOrderSpec(damping_ratio=self.damping_ratio, settling_time=self.settling_time)
         set_(self, "damping_ratio", float(self.damping_ratio))
         set_(self, "settling_time", float(self.settling_time))
-        set_(self, "kp_tuned", v.nonnegative("kp_tuned", self.kp_tuned))
+        set_(self, "kp_tuned", v.positive("kp_tuned", self.kp_tuned))  # as for the one-axis Scenario
         set_(self, "det_threshold", v.nonnegative("det_threshold", self.det_threshold))
         v.choice("update", self.update, UPDATE_MODES)
         v.choice("rtoc_solver", self.rtoc_solver, RTOC_SOLVERS)
@@ -224,19 +207,6 @@ class RigidBodyScenario:
                 f"transport_feedforward must be True or False, got {self.transport_feedforward!r}"
             )
         set_(self, "transport_feedforward", bool(self.transport_feedforward))
-        if self.replan_interval is not None:
-            interval = v.positive("replan_interval", self.replan_interval)
-            if interval > horizon * (1 + 1e-12):
-                raise ValueError(
-                    f"replan_interval must be at most the horizon {horizon!r}, got {self.replan_interval!r}"
-                )
-            ratio = interval / self.step
-            if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-                raise ValueError(
-                    f"replan_interval={self.replan_interval!r} must be a whole multiple of "
-                    f"step={self.step!r}; the nearest is {max(1, round(ratio)) * self.step!r}"
-                )
-            set_(self, "replan_interval", interval)
         set_(self, "disturbance_torque", _checks.vector3("disturbance_torque", self.disturbance_torque))
         set_(self, "disturbance_std", _nonnegative3("disturbance_std", self.disturbance_std))
         set_(self, "sensor_bias", _six("sensor_bias", self.sensor_bias, False))
