@@ -38,6 +38,13 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # a value such as "-0.1,0,0" (a vector with a negative first component) or "-1e-3" is a value, not
+        # an option: argparse's own pattern knows only plain negative numbers (no option of ours looks like
+        # a number, so nothing is shadowed)
+        self._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+\-]*(,[-+]?[\d.eE+\-]+)*$")
+
     def error(self, message: str):  # argparse's own errors become one line and exit 2
         raise UsageError(f"{self.prog}: {message}")
 

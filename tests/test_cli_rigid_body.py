@@ -240,3 +240,27 @@ def test_an_abbreviated_plant_flag_is_parsed_with_its_plants_options(capsys):
     assert cli.main(argv) == 2
     assert "ambiguous option: --pla could match --plant, --plan" in capsys.readouterr().err
     assert cli.main([*argv, "--slew-angle", "0.5"]) == 2
+
+
+def test_a_vector_with_a_negative_first_component_is_a_value(capsys):
+    # "--attitudef -0.1,0,0" and a sweep over "-0.1,0,0" used to be read as unknown options (found by review)
+    assert (
+        cli.main(
+            [
+                "compare",
+                "--plant",
+                "rigid-body",
+                "--trials",
+                "5",
+                "--attitudef",
+                "-0.1,0,0",
+                "--methods",
+                "open_loop",
+                "--json",
+                "-",
+            ]
+        )
+        == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["scenario"]["attitudef"] == [-0.1, 0.0, 0.0]

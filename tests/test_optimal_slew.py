@@ -361,3 +361,13 @@ def test_start_time_only_shifts_the_slew(default_slew):
     np.testing.assert_allclose(shifted.torque(t + 5.0), default_slew.torque(t), atol=1e-7)
     with pytest.raises(ValueError, match="t must lie in"):
         shifted.attitude(0.0)
+
+
+def test_a_costlier_extremal_than_the_eigenaxis_plan_is_refused():
+    # found by review: for this products-of-inertia body and a 2 rad slew, solve_bvp converges (residual
+    # 1e-8) from the eigenaxis guess to an extremal costing 1475.5, 7 % more than the feasible eigenaxis plan
+    # (1379.7, checked by integrating both torques): it must not be returned as "the minimum-energy slew"
+    J = [[4.3713, -1.6015, 2.3276], [-1.6015, 4.9683, -0.2279], [2.3276, -0.2279, 5.2478]]
+    sf = (0.353749, -0.340229, 0.239901)
+    with pytest.raises(ck.SlewConvergenceError, match="more than the eigenaxis plan's"):
+        ck.optimal_slew((0, 0, 0), sf, inertia=J)

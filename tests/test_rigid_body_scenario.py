@@ -111,3 +111,17 @@ def test_both_scenarios_refuse_the_same_number_with_the_same_words(field, value,
     for cls in (ck.Scenario, ck.RigidBodyScenario):
         with pytest.raises(ValueError, match=message):
             cls(**{field: value})
+
+
+def test_a_spread_that_makes_some_trials_inertia_indefinite_is_refused():
+    # J0 is positive definite (eigenvalues 0.05, 1, 1.95), but J0 + diag(u J0_ii) at u = -0.1 has the
+    # eigenvalue 0.9 - 0.95 < 0: such trials are not rigid bodies; found by review (they were simulated)
+    J0 = ((1.0, 0.95, 0.0), (0.95, 1.0, 0.0), (0.0, 0.0, 1.0))
+    with pytest.raises(ValueError, match="not positive definite"):
+        RigidBodyScenario(inertia=J0)
+    assert RigidBodyScenario(inertia=J0, inertia_spread=0.02).inertia_spread == 0.02  # 0.98 - 0.95 > 0
+
+
+def test_an_mrp_too_large_to_square_is_refused_not_overflowed():
+    with pytest.raises(ValueError, match="too large an MRP"):
+        RigidBodyScenario(attitudef=(1e155, 0.0, 0.0))

@@ -448,6 +448,17 @@ def optimal_slew(
         solution, residual = solve(solution.x, solution.y, tol)
 
     cost = _cost(solution.x, lambda t: _gen.torque(solution.sol(t), Jinv).T)
+    if weight is None and not (w0.any() or wf.any()) and cost > plan.cost * (1 + 1e-9):
+        # an extremal, but a costlier one than the feasible eigenaxis plan it started from: not the minimum
+        raise SlewConvergenceError(
+            f"solve_bvp converged for the slew from attitude0={sigma0!r} to attitudef={sigmaf!r} "
+            f"(inertia={inertia!r}) to an extremal costing {cost:.7g}, more than the eigenaxis plan's "
+            f"{plan.cost:.7g}: a local extremal, not the minimum-energy slew; fly the eigenaxis plan "
+            "(plan='eigenaxis'), or split the slew",
+            status=0,
+            nodes=int(solution.x.size),
+            residual=residual,
+        )
     ya, yb = solution.y[:, 0], solution.y[:, -1]
     boundary_residual = float(np.max(np.abs(bc(ya, yb))))
     if weight is None:

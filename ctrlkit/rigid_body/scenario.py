@@ -177,7 +177,13 @@ class RigidBodyScenario:
         set_(self, "step", step)
         set_(self, "replan_interval", interval)
         for name in ("attitude0", "attitudef"):
-            set_(self, name, _checks.vector3(name, getattr(self, name)))
+            sigma = _checks.vector3(name, getattr(self, name))
+            if not math.isfinite(sum(x * x for x in sigma)):  # its shadow -sigma/|sigma|^2 would underflow
+                raise ValueError(
+                    f"{name}={getattr(self, name)!r} is too large an MRP to square (|sigma|^2 overflows); "
+                    "give the same attitude on the short set, -sigma/|sigma|^2"
+                )
+            set_(self, name, sigma)
         for name in ("rate0", "ratef"):
             rate = _checks.vector3(name, getattr(self, name))
             if any(rate):
@@ -191,6 +197,20 @@ class RigidBodyScenario:
             inertia = np.reshape(inertia, (3, 3))
         set_(self, "inertia", _checks.inertia3("inertia", inertia))
         set_(self, "inertia_spread", v.spread(self.inertia_spread))
+        # J0 + diag(u_i J0_ii) with |u_i| <= s must stay positive definite for every trial: its smallest
+        # eigenvalue is concave in u, so the 8 corners of the u-cube decide (the misalignment rotation keeps
+        # eigenvalues); a non-diagonal J0 with a large spread can fail where the nominal does not
+        J0, s = np.array(self.inertia), self.inertia_spread
+        for signs in np.ndindex(2, 2, 2):
+            corner = J0 + np.diag(s * (2.0 * np.array(signs) - 1.0) * np.diag(J0))
+            lowest = float(np.linalg.eigvalsh(corner)[0])
+            if not lowest > 0:
+                raise ValueError(
+                    f"inertia_spread={self.inertia_spread!r} makes some trials' inertia J0 + diag(u J0_ii) "
+                    f"(|u| <= spread) not positive definite (smallest eigenvalue {lowest:.3g} at u = "
+                    f"{(s * (2.0 * np.array(signs) - 1.0)).tolist()!r}) for inertia={self.inertia!r}; "
+                    "use a smaller spread"
+                )
         for name in ("misalignment_std", "attitude_noise_std", "rate_noise_std"):
             set_(self, name, v.nonnegative(name, getattr(self, name)))
         # the spec validates damping_ratio and settling_time with the one-axis messages
