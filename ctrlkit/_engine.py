@@ -392,15 +392,21 @@ def _radius(h: float, kp: float, kv: float, inertia: Array, update: str) -> Arra
     return np.abs(np.linalg.eigvals(m)).max(axis=1)
 
 
-def _eigenvalue_error(h: float, kp: float, kv: float, inertia: Array) -> Array:
-    """Relative error of the closed-loop eigenvalues RK4 realizes: ``|log(R(h*lam))/h - lam| / |lam|``."""
-    lam = _eigenvalues(kp, kv, inertia)
+def eigenvalue_error(h: float, lam: Array) -> Array:
+    """Relative error of the eigenvalues ``lam`` (..., k) that RK4 with step ``h`` realizes,
+    ``|log(R(h*lam))/h - lam| / |lam|``, the worst over the last axis (every plant's accuracy check)."""
+    lam = np.asarray(lam, dtype=complex)
     with np.errstate(all="ignore"):
         err = np.abs(np.log(_rk4_factor(h * lam)) / h - lam) / np.abs(lam)
-    return np.where(np.abs(lam) > 0, err, 0.0).max(axis=1)
+    return np.where(np.abs(lam) > 0, err, 0.0).max(axis=-1)
 
 
-def _largest(ok, h: float) -> float:
+def _eigenvalue_error(h: float, kp: float, kv: float, inertia: Array) -> Array:
+    """:func:`eigenvalue_error` of the loop ``I s^2 + KV s + KP``, per inertia."""
+    return eigenvalue_error(h, _eigenvalues(kp, kv, inertia))
+
+
+def largest_step(ok, h: float) -> float:
     """The largest step in (0, h] for which ``ok(step)`` holds, by bisection (``ok`` holds near 0), rounded
     down to 4 significant digits (so that the step a message prints is itself one that holds)."""
     lo, hi = h, h
@@ -497,12 +503,14 @@ def _analyse(h: float, update: str, i0: float, spread: float, kp: float, kv: flo
         radius = _radius(h, kp, kv, inertia, update)
         if not stable_at(h):
             worst = int(np.argmax(np.where(np.isfinite(radius), radius, np.inf)))
-            return ("unstable", _largest(stable_at, h), float(inertia[worst]), float(radius[worst]))
+            return ("unstable", largest_step(stable_at, h), float(inertia[worst]), float(radius[worst]))
     if update == "continuous":
         with np.errstate(all="ignore"):
             err = float(_eigenvalue_error(h, kp, kv, inertia).max())
         if err > EIGENVALUE_TOLERANCE:
-            safe = _largest(lambda x: _eigenvalue_error(x, kp, kv, inertia).max() <= EIGENVALUE_TOLERANCE, h)
+            safe = largest_step(
+                lambda x: _eigenvalue_error(x, kp, kv, inertia).max() <= EIGENVALUE_TOLERANCE, h
+            )
             return ("coarse", err, safe)
     return ("ok",)
 

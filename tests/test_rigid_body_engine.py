@@ -378,3 +378,21 @@ def test_step_check_says_each_cause_once_for_every_method():
         with pytest.raises(ValueError, match="di_patch_tuned"):
             check_step(RigidBodyScenario(step=0.2), METHODS)
     assert caught == []
+
+
+def test_step_check_is_the_one_axis_check_for_a_spherical_body():
+    # J0 = I3: linearized, each axis is the one-axis loop I s^2 + KV s + KP (K = 4 wn^2 J0 with
+    # sigma' = omega/4), so both plants must name the same largest safe step (one shared criterion)
+    import re
+
+    def safe_step(scenario, methods):
+        plant = ck.plant_for(scenario)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            plant.check_step(scenario, [plant.make_controller(m, scenario) for m in methods])
+        (w,) = caught
+        return float(re.search(r"largest safe step is ([0-9.]+)", str(w.message)).group(1))
+
+    rigid = safe_step(RigidBodyScenario(step=0.05, inertia=(1.0, 1.0, 1.0)), ["pv"])
+    one_axis = safe_step(ck.Scenario(step=0.05), ["pv"])
+    assert rigid == one_axis

@@ -42,13 +42,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctrlkit._engine import (
+    EIGENVALUE_TOLERANCE,
     RNG_BLOCK,
     Run,
     StepSizeWarning,
     block_generator,
     block_sizes,
     child_generator,
+    eigenvalue_error,
     gauss_markov,
+    largest_step,
     per_trial,
 )
 from ctrlkit._plant import Plant
@@ -85,8 +88,6 @@ METRICS = (
 )
 #: A trial whose final rate exceeds this many times the manoeuvre's own rate scale is diverged.
 DIVERGENCE_FACTOR = 100.0
-#: Relative accuracy the tables print (4 significant digits): a coarser step is warned about.
-ACCURACY = 5e-5
 
 
 _generator = block_generator
@@ -447,39 +448,6 @@ def _radius(J, K, P, h, continuous) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(_step_matrix(J, K, P, h, continuous)))))
 
 
-def _rk4_error(J, K, P, h, horizon) -> float:
-    """The relative error of the RK4 response of the slowest-decaying worst mode over the horizon.
-
-    Per eigenvalue ``z = h lambda`` the step amplification is off by ``d = |R(z) e^-z - 1|``; after ``j``
-    steps the mode's error, relative to its initial amplitude, is about ``j d |e^z|^j``, largest at
-    ``j = 1/(-Re z)`` (or at the last step).
-    """
-    worst = 0.0
-    n = horizon / h
-    for lam in np.linalg.eigvals(_loop_matrix(J, K, P)):
-        z = h * lam
-        R = 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
-        d = abs(R * np.exp(-z) - 1)
-        decay = -z.real
-        j = n if decay <= 0 else min(n, 1.0 / decay)
-        worst = max(worst, j * d * math.exp(-decay * j))
-    return worst
-
-
-def _largest(ok, h: float) -> float:
-    """The largest step (by bisection on a log scale, below ``h``) for which ``ok(step)`` holds."""
-    lo, hi = h, h
-    while not ok(lo) and lo > 1e-12:
-        lo /= 2.0
-    for _ in range(40):
-        mid = math.sqrt(lo * hi)
-        if ok(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
 def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
     """Refuse a step outside RK4's stability region, warn when it is too coarse (issue 11).
 
@@ -487,7 +455,9 @@ def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
     extreme inertias of the dispersion (the corners of the u-cube, without misalignment) and one RK4 step of
     it (``update="continuous"``), or one held-control step (``"zoh"``), must have spectral radius <= 1:
     otherwise ``ValueError`` naming the step, the method and the largest stable step. When stable but the
-    estimated relative RK4 error exceeds :data:`ACCURACY` (4 significant digits), a :class:`StepSizeWarning`.
+    RK4 misplaces a closed-loop eigenvalue by more than ``ctrlkit._engine.EIGENVALUE_TOLERANCE`` (relative; 4
+    significant digits), one :class:`StepSizeWarning` for all the methods concerned: the same criterion, and
+    the same bisection for the largest step, as the one-axis check.
 
     ``open_loop`` has no feedback. ``rtoc``'s re-planned torque is held over each sample and is a polynomial
     in time, which RK4 integrates exactly on the linearized plant, so neither the step nor the re-plan
@@ -516,16 +486,18 @@ def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
             K, P = getattr(gains, _LINEAR_FEEDBACK[name]), gains.P
         corners = _corner_inertias(scenario)
 
+        lams = np.array([np.linalg.eigvals(_loop_matrix(J, K, P)) for J in corners])  # (8, 6)
+
         def stable(step, K=K, P=P, corners=corners):
             return all(_radius(J, K, P, step, continuous) <= 1.0 + 1e-12 for J in corners)
 
-        def accurate(step, K=K, P=P, corners=corners):
-            return all(_rk4_error(J, K, P, step, scenario.horizon) <= ACCURACY for J in corners)
+        def accurate(step, lams=lams):
+            return bool(np.all(eigenvalue_error(step, lams) <= EIGENVALUE_TOLERANCE))
 
         if not stable(h):
-            unstable.append((_largest(stable, h), name))
+            unstable.append((largest_step(stable, h), name))
         elif continuous and not accurate(h):
-            coarse.append((_largest(accurate, h), name))
+            coarse.append((largest_step(accurate, h), name))
     if unstable:
         largest, name = min(unstable)
         others = [n for _, n in unstable if n != name]
@@ -539,8 +511,9 @@ def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
         safe = min(step for step, _ in coarse)
         names = ", ".join(n for _, n in coarse)
         warnings.warn(
-            f"step={h!r} is stable but coarse for {names}: the fastest loop mode has an estimated relative "
-            f"RK4 error above {ACCURACY:g}; a step of about {safe:.3g} s or less gives 4 significant digits",
+            f"step={h!r} is stable but too coarse for 4 significant digits for {names}: RK4 misplaces the "
+            f"closed-loop eigenvalues by more than {EIGENVALUE_TOLERANCE:g} (relative); the largest safe "
+            f"step is {safe:.4g}",
             StepSizeWarning,
             stacklevel=2,
         )
