@@ -21,20 +21,17 @@ import argparse
 import json
 import os
 import sys
-import time
 from pathlib import Path
 
 import ctrlkit as ck
 from ctrlkit import _engine
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling benchmark modules
 
-def best_of(fn, repeats: int = 2) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from _timing import best_of
+
+#: Timed runs per measurement (a 10^6-trial run is seconds long).
+REPEATS = 2
 
 
 def cluster_rows(
@@ -48,15 +45,18 @@ def cluster_rows(
     for n in workers:
         with ck.dask_executor("local", n_workers=n) as ex:
             ck.compare([method], ck.Scenario(trials=50_000), executor=ex, progress=False)  # workers import
-            seconds = best_of(lambda ex=ex: ck.compare([method], sc, executor=ex, progress=False))
+            seconds = best_of(lambda ex=ex: ck.compare([method], sc, executor=ex, progress=False), REPEATS)
             task = best_of(
-                lambda ex=ex: ck.compare(["open_loop"], tiny, executor=ex, chunk_blocks=1, progress=False)
+                lambda ex=ex: ck.compare(["open_loop"], tiny, executor=ex, chunk_blocks=1, progress=False),
+                REPEATS,
             )
         rows[str(n)] = {"seconds": seconds, "task_ms": 1e3 * task / 256}
     cores = os.cpu_count() or 1
     ck.compare([method], ck.Scenario(trials=50_000), workers=cores, progress=False)  # warm the pool's path
-    seconds = best_of(lambda: ck.compare([method], sc, workers=cores, progress=False))
-    task = best_of(lambda: ck.compare(["open_loop"], tiny, workers=cores, chunk_blocks=1, progress=False))
+    seconds = best_of(lambda: ck.compare([method], sc, workers=cores, progress=False), REPEATS)
+    task = best_of(
+        lambda: ck.compare(["open_loop"], tiny, workers=cores, chunk_blocks=1, progress=False), REPEATS
+    )
     rows["local"] = {"seconds": seconds, "task_ms": 1e3 * task / 256}
     first = rows[str(workers[0])]["seconds"]
     for row in rows.values():

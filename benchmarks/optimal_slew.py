@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -27,19 +28,14 @@ import numpy as np
 from ctrlkit.rigid_body import EigenaxisPlan, mrp_b_matrix
 from ctrlkit.rigid_body.optimal_slew import optimal_slew
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling benchmark modules
+
+from _timing import best_of
+
 J0 = np.diag([1.0, 1.5, 2.0])
 AXIS = np.ones(3) / np.sqrt(3)
 SIGMA_F = np.tan(0.25) * AXIS
 ASYMMETRY = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
-
-
-def best_of(fn, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def solve_ocp_slew(intervals: int) -> tuple[float, float, bool]:

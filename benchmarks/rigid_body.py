@@ -31,17 +31,12 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))  # the sibling benchmark modules
+
+from _timing import best_of  # noqa: E402
+
 PYTHON = sys.executable
 BIG_METHOD = "pv"
-
-
-def best_of(fn, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 # 1 ------------------------------------------------------------------------------------------------------

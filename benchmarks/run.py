@@ -40,15 +40,7 @@ PYTHON = sys.executable
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling benchmark modules
 
-
-def best_of(fn, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
+from _timing import best_of  # noqa: E402
 
 # 1 ------------------------------------------------------------------------------------------------------
 
