@@ -396,3 +396,18 @@ def test_step_check_is_the_one_axis_check_for_a_spherical_body():
     rigid = safe_step(RigidBodyScenario(step=0.05, inertia=(1.0, 1.0, 1.0)), ["pv"])
     one_axis = safe_step(ck.Scenario(step=0.05), ["pv"])
     assert rigid == one_axis
+
+
+def test_divergence_warning_states_the_bound_the_rigid_body_applies():
+    # one factor for every plant: the warning's "1000 times the manoeuvre's scale (pi/T)" is the bound that
+    # integrate applies (the rigid body once applied 100 times and printed 1000 times 314)
+    class Runaway(_SpinUp):
+        pass
+
+    sc = RigidBodyScenario(trials=2, **QUIET)
+    with pytest.warns(
+        ck.DivergenceWarning, match=r"2 of 2 trials .* beyond 1000 times the manoeuvre's scale \(3\.14\)"
+    ):
+        ck.simulate(Runaway([1e5, 0, 0], 2.0), sc)
+    slow = Runaway([0.5 * 1e3 * math.pi, 0, 0], 2.0)  # ends below 1000 pi rad/s about x (J_x = 1 +- 10 %)
+    assert not ck.simulate(slow, sc.replace(inertia_spread=0.0)).diverged.any()

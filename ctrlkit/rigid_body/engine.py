@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ctrlkit._engine import (
+    DIVERGENCE_FACTOR,
     EIGENVALUE_TOLERANCE,
     RNG_BLOCK,
     Run,
@@ -86,8 +87,6 @@ METRICS = (
     "final_rate_y",
     "final_rate_z",
 )
-#: A trial whose final rate exceeds this many times the manoeuvre's own rate scale is diverged.
-DIVERGENCE_FACTOR = 100.0
 
 
 _generator = block_generator
@@ -210,17 +209,17 @@ def _add_bias(noise: Array, bias: Array) -> None:
 
 
 def divergence(scenario: RigidBodyScenario) -> float:
-    """The rate (rad/s) beyond which a trial's final state is not physical for the manoeuvre.
-
-    ``DIVERGENCE_FACTOR * max(Phi, pi) / T``: no method needs a rate of more than a few times the plan's peak
-    ``1.5 Phi / T``, and an attitude error is at most pi whatever the manoeuvre.
+    """The manoeuvre's own rate scale (rad/s), ``max(Phi, pi) / T``: a trial whose final rate exceeds
+    ``ctrlkit._engine.DIVERGENCE_FACTOR`` times it (the factor every plant uses), or whose state is not
+    finite, is diverged. No method needs more than a few times the plan's peak rate ``1.5 Phi / T``, and an
+    attitude error is at most pi whatever the manoeuvre.
 
     Examples
     --------
-    >>> round(divergence(RigidBodyScenario()), 3)
-    314.159
+    >>> round(divergence(RigidBodyScenario()), 6)  # pi / (1 s)
+    3.141593
     """
-    return DIVERGENCE_FACTOR * max(scenario.nominal_plan.angle, math.pi) / scenario.horizon
+    return max(scenario.nominal_plan.angle, math.pi) / scenario.horizon
 
 
 def integrate(
@@ -392,7 +391,7 @@ def integrate(
         samples[:, 3:6] = error.T
         samples[:, 6:9] = omega.T
         finite = np.all(np.isfinite(sigma), axis=0) & np.all(np.isfinite(omega), axis=0) & np.isfinite(cost)
-        diverged = ~finite | ~(samples[:, 1] <= divergence(scenario))
+        diverged = ~finite | ~(samples[:, 1] <= DIVERGENCE_FACTOR * divergence(scenario))
     run = Run(samples=samples, diverged=diverged)
     if trajectories:
         run.trajectories = {
