@@ -21,6 +21,7 @@ import re
 import shutil
 import sys
 import tempfile
+import time
 import traceback
 import warnings
 from collections.abc import Sequence
@@ -727,7 +728,8 @@ def _sweep_table(parameter: str, runs: dict, metric: str) -> str:
     first = next(iter(runs.values()))
     methods = first.methods
     unit = METRIC_UNITS.get(metric, "")
-    trials = first.scenario.trials
+    counts = sorted({res.scenario.trials for res in runs.values()})
+    trials = f"{counts[0]} trials" if len(counts) == 1 else "each value's trials"
     shown = {v: (",".join(f"{x:g}" for x in _flatten(v)) if isinstance(v, tuple) else str(v)) for v in runs}
     cells = {
         (v, m): f"{res.statistics[m][metric].mean:.4g} ± {res.statistics[m][metric].std:.3g}"
@@ -737,7 +739,7 @@ def _sweep_table(parameter: str, runs: dict, metric: str) -> str:
     width = max(14, *(len(m) for m in methods), *(len(c) for c in cells.values())) + 2
     key = max(len(parameter), *(len(x) for x in shown.values())) + 2
     lines = [
-        f"{metric.replace('_', ' ')}" + (f" [{unit}]" if unit else "") + f": mean ± std over {trials} trials",
+        f"{metric.replace('_', ' ')}" + (f" [{unit}]" if unit else "") + f": mean ± std over {trials}",
         parameter.ljust(key) + "".join(m.rjust(width) for m in methods),
     ]
     lines.append("-" * len(lines[1]))
@@ -760,6 +762,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
     metric = metrics[0] if args.metric is None else args.metric
     if metric not in metrics:
         raise UsageError(f"--metric: unknown figure of merit {metric!r}; valid: {', '.join(metrics)}")
+    start = time.perf_counter()
     with _running_on(args) as executor:
         runs = sweep(
             parameter,
@@ -785,8 +788,10 @@ def _run_sweep(args: argparse.Namespace) -> int:
     to_stdout = _write_outputs(outputs)
     if not args.quiet and not to_stdout:
         print(_sweep_table(parameter, runs, metric))
-        elapsed = next(iter(runs.values())).elapsed
-        print(f"({scenario.trials} trials per method and value, seed {scenario.seed}, {elapsed:.2f} s)")
+        elapsed = time.perf_counter() - start
+        counts = sorted({res.scenario.trials for res in runs.values()})
+        trials = f"{counts[0]} trials" if len(counts) == 1 else f"{counts[0]}-{counts[-1]} trials"
+        print(f"({trials} per method and value, seed {scenario.seed}, {elapsed:.2f} s in all)")
     return EXIT_OK
 
 

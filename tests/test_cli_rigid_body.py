@@ -264,3 +264,10 @@ def test_a_vector_with_a_negative_first_component_is_a_value(capsys):
     )
     doc = json.loads(capsys.readouterr().out)
     assert doc["scenario"]["attitudef"] == [-0.1, 0.0, 0.0]
+
+
+def test_a_sweep_over_trials_does_not_print_one_trial_count(capsys):
+    # found by review: the header said "over 10 trials" and the footer "20 trials" for `sweep trials 10 20`
+    assert cli.main(["sweep", "trials", "10", "20", "--methods", "pv"]) == 0
+    out = capsys.readouterr().out
+    assert "over each value's trials" in out and "(10-20 trials per method and value" in out
