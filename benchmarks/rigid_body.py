@@ -1,6 +1,10 @@
 """The three-axis rigid body's speed, side by side with plain python-control (issue 12).
 
-    python benchmarks/rigid_body.py [--json PATH] [--quick]
+    python benchmarks/rigid_body.py [--json PATH] [--quick] [--methods pv,cli_patch | all]
+
+Each timed row runs twice, side by side: with the compiled step (numba, the ``fast`` extra) and with numpy
+(``CTRLKIT_NUMBA=0``); the two give the same numbers bit for bit, so only the time differs. Without numba
+installed, only the numpy rows run.
 
 1. the workload: the six methods x 1000 trials of RIGID_BODY.md's default slew (h = 0.01), one worker,
    warm, best of 5 (target <= 0.5 s);
@@ -10,8 +14,9 @@
    re-planning at every call as an ODE right-hand side must), python-control's default solver (RK45) on the
    same time grid; 30 trials per method (10 with --quick), scaled to 1000 per method; the ratio (target
    >= 300x);
-3. 10^6 trials of ``pv`` (10^5 with --quick) in a child process on every core (compare's own process pool):
-   wall time and peak resident memory of the parent and of the largest worker (target <= 15 s, <= 500 MB);
+3. 10^6 trials of each of ``--methods`` (``pv`` by default; 10^5 with --quick) in a child process on every
+   core (compare's own process pool, its kernel cache warm): wall time and peak resident memory of the
+   parent and of the largest worker (target <= 15 s per method, <= 500 MB);
    beside it the floor: the wall time to draw that run's random numbers alone, chunk by chunk exactly as the
    workers draw them, on the same number of processes.
 
@@ -42,13 +47,35 @@ BIG_METHOD = "pv"
 # 1 ------------------------------------------------------------------------------------------------------
 
 
-def workload() -> float:
+BACKENDS = ("compiled", "numpy")
+
+
+def backends() -> tuple[str, ...]:
+    """The backends this installation can time: both with numba, numpy alone without it."""
+    import importlib.util
+
+    return BACKENDS if importlib.util.find_spec("numba") else ("numpy",)
+
+
+def _environment(backend: str) -> dict[str, str]:
+    return {**os.environ, "CTRLKIT_NUMBA": "1" if backend == "compiled" else "0"}
+
+
+def workload(backend: str = "compiled") -> float:
     import ctrlkit as ck
     from ctrlkit.rigid_body import METHODS, RigidBodyScenario
 
-    sc = RigidBodyScenario()
-    ck.compare(METHODS, sc, progress=False, workers=1)  # warm: imports, plan caches, first allocations
-    return best_of(lambda: ck.compare(METHODS, sc, progress=False, workers=1))
+    previous = os.environ.get("CTRLKIT_NUMBA")
+    os.environ["CTRLKIT_NUMBA"] = _environment(backend)["CTRLKIT_NUMBA"]
+    try:
+        sc = RigidBodyScenario()
+        ck.compare(METHODS, sc, progress=False, workers=1)  # warm: imports, kernels, plan caches
+        return best_of(lambda: ck.compare(METHODS, sc, progress=False, workers=1))
+    finally:
+        if previous is None:
+            del os.environ["CTRLKIT_NUMBA"]
+        else:
+            os.environ["CTRLKIT_NUMBA"] = previous
 
 
 # 2 ------------------------------------------------------------------------------------------------------
@@ -146,9 +173,13 @@ def draw_floor(scenario, workers: int | None = None, chunk_blocks: int = 16) -> 
         return time.perf_counter() - start, cpu
 
 
-def million(method: str, trials: int) -> dict[str, float]:
+def million(method: str, trials: int, backend: str = "compiled") -> dict[str, float]:
     out = subprocess.run(
-        [PYTHON, "-c", CHILD, method, str(trials), str(HERE)], capture_output=True, text=True, check=True
+        [PYTHON, "-c", CHILD, method, str(trials), str(HERE)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=_environment(backend),
     )
     return json.loads(out.stdout)
 
@@ -156,39 +187,46 @@ def million(method: str, trials: int) -> dict[str, float]:
 # --------------------------------------------------------------------------------------------------------
 
 
-def run(quick: bool = False) -> dict:
+def run(quick: bool = False, methods: tuple[str, ...] = (BIG_METHOD,)) -> dict:
     big = 10**5 if quick else 10**6
     baseline_trials = 10 if quick else 30
-    out: dict = {"workload_s": workload()}
+    kinds = backends()
+    # the first compiled call compiles the kernel (once per installation, then it is cached): before timing
+    million(methods[0], 1000, kinds[0])
+    out: dict = {"backends": kinds, "workload_s": {b: workload(b) for b in kinds}}
     base = python_control_baseline(baseline_trials)
     scaled = 1000 * sum(base.values())
     out["python_control"] = {
         "trials_per_method": baseline_trials,
         "per_trial_s": base,
         "scaled_6000_s": scaled,
-        "ratio": scaled / out["workload_s"],
+        "ratio": {b: scaled / out["workload_s"][b] for b in kinds},
     }
-    out["big"] = {"method": BIG_METHOD, **million(BIG_METHOD, big)}
+    out["big"] = [{"method": m, "backend": b, **million(m, big, b)} for m in methods for b in kinds]
     return out
 
 
 def report(out: dict) -> str:
-    pc, big = out["python_control"], out["big"]
-    trials = big["trials"]
+    pc, kinds = out["python_control"], out["backends"]
+    w = out["workload_s"]
     lines = [
         "R1. rigid body, 6 methods x 1000 trials (one worker, warm, best of 5): "
-        f"{out['workload_s'] * 1e3:.0f} ms  [target <= 500 ms]",
+        + ", ".join(f"{b} {w[b] * 1e3:.0f} ms" for b in kinds)
+        + "  [target <= 500 ms]",
         f"R2. python-control input_output_response of an nlsys, {pc['trials_per_method']} trials per method "
-        f"scaled to 6000: {pc['scaled_6000_s']:.1f} s; ratio {pc['ratio']:,.0f}x  [target >= 300x]",
+        f"scaled to 6000: {pc['scaled_6000_s']:.1f} s; ratio "
+        + ", ".join(f"{b} {pc['ratio'][b]:,.0f}x" for b in kinds)
+        + "  [target >= 300x]",
         "    per trial: " + ", ".join(f"{m} {1e3 * s:.0f} ms" for m, s in pc["per_trial_s"].items()),
-        f"R3. {trials:,} trials of {big['method']} ({os.cpu_count()} workers): {big['wall']:.1f} s, peak RSS "
-        f"parent {big['parent_mb']:.0f} MB + largest worker {big['worker_mb']:.0f} MB  "
-        "[targets <= 15 s, <= 500 MB]",
-        f"    CPU time of all its processes {big['cpu']:.1f} s "
-        f"({big['cpu'] / os.cpu_count():.1f} s per core)",
-        f"    floor: drawing that run's random numbers alone takes {big['draw_floor']:.1f} s "
-        f"({big['draw_floor'] / big['wall']:.0%} of the run), CPU {big['draw_floor_cpu']:.1f} s",
+        f"R3. 10^{len(str(out['big'][0]['trials'])) - 1} trials per method on {os.cpu_count()} workers "
+        "[targets <= 15 s, <= 500 MB]:",
     ]
+    for big in out["big"]:
+        lines.append(
+            f"    {big['method']:<15} {big['backend']:<8} {big['wall']:5.1f} s  (CPU {big['cpu']:5.1f} s)  "
+            f"peak RSS parent {big['parent_mb']:.0f} MB + largest worker {big['worker_mb']:.0f} MB; "
+            f"drawing its random numbers alone {big['draw_floor']:.1f} s"
+        )
     return "\n".join(lines)
 
 
@@ -196,8 +234,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path, help="also write the numbers to this JSON file")
     parser.add_argument("--quick", action="store_true", help="10^5 trials, 10 baseline trials per method")
+    parser.add_argument(
+        "--methods", default=BIG_METHOD, help="the methods of row 3, comma-separated, or 'all' (default pv)"
+    )
     args = parser.parse_args(argv)
-    out = run(quick=args.quick)
+    from ctrlkit.rigid_body import METHODS
+
+    methods = METHODS if args.methods == "all" else tuple(args.methods.split(","))
+    unknown = sorted(set(methods) - set(METHODS))
+    if unknown:
+        parser.error(f"unknown method(s) {', '.join(unknown)}; valid: {', '.join(METHODS)}")
+    out = run(quick=args.quick, methods=methods)
     print(report(out))
     if args.json:
         args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")

@@ -28,11 +28,17 @@ Arrays in the step loop are component-major, ``(3, m)``, with products written o
 attitude is formed directly as the quaternion of ``R(n_att) C(sigma)`` from the stage's MRP (the noise
 rotation's quaternion once per step) and handed to the controller's ``_sample_q``/``_torque_q``; a controller
 that defines only ``sample``/``torque`` receives its MRP, as the contract says.
+
+With numba installed (the ``fast`` extra), each step of a built-in controller runs compiled
+(:mod:`ctrlkit.rigid_body._compiled`: the same arithmetic in the same order, so the same numbers bit for bit,
+2-2.6 times faster); the noise rotations and RTOC's re-plan stay in numpy. ``CTRLKIT_NUMBA=0`` turns it off,
+and :func:`compiled_backend` says whether it is on.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -57,7 +63,17 @@ from ctrlkit._engine import (
 )
 from ctrlkit._plant import Plant
 from ctrlkit.rigid_body import _fast as f
-from ctrlkit.rigid_body.controllers import METHODS, RigidBodyController, make_controller
+from ctrlkit.rigid_body.controllers import (
+    METHODS,
+    PV,
+    RTOC,
+    CLIPatch,
+    DIPatch,
+    DIPatchTuned,
+    OpenLoop,
+    RigidBodyController,
+    make_controller,
+)
 from ctrlkit.rigid_body.kinematics import rotvec_to_dcm
 from ctrlkit.rigid_body.scenario import RigidBodyScenario
 
@@ -68,6 +84,7 @@ __all__ = [
     "RigidBodyDraws",
     "RigidBodyPlant",
     "check_step",
+    "compiled_backend",
     "divergence",
     "draw_blocks",
     "integrate",
@@ -252,6 +269,7 @@ def integrate(
         gyro = np.empty((3, m))
         for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
             gyro[i] = (J_d[j] - J_d[k]) / J_d[i]
+        J_c = Jinv_c = np.zeros((3, 3, 1))  # (placeholders for the compiled step)
 
         def accel(omega, tau):
             out = np.empty((3, m))
@@ -264,6 +282,7 @@ def integrate(
     else:
         J_c = np.ascontiguousarray(np.transpose(J, (1, 2, 0)))  # (3, 3, m)
         Jinv_c = np.ascontiguousarray(np.transpose(np.linalg.inv(J), (1, 2, 0)))
+        gyro = Jinv_d = np.zeros((3, 1))  # (placeholders for the compiled step)
 
         def accel(omega, tau):
             return f.batch_matvec(Jinv_c, tau - f.cross(omega, f.batch_matvec(J_c, omega)))
@@ -346,6 +365,9 @@ def integrate(
 
     held = None
     s2 = None
+    compiled = _CompiledStep.of(controller, scenario, draws, (diagonal, gyro, Jinv_d, J_c, Jinv_c))
+    if compiled is not None:
+        sigma = sigma.copy()  # the compiled step works in place
     with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
         for k in range(n):
             t = t0 + k * h
@@ -356,6 +378,14 @@ def integrate(
             if s2 is None:
                 s2 = dot(sigma, sigma)
             c = 1.0 - s2
+            if compiled is not None:  # the same step compiled: the same numbers, bit for bit
+                if compiled.samples and k % every == 0:
+                    held = sample(t, *attitude(sigma, s2, c), omega + n_rate)
+                tau1 = compiled(k, t, sigma, omega, cost, s2, held, sensing, (n0, n02, nq, n2, n_rate))
+                if trajectories:
+                    tau_rec[k] = tau1
+                    sig_rec[k + 1], om_rec[k + 1] = sigma, omega
+                continue
             b0, b = attitude(sigma, s2, c)
             om_hat = omega + n_rate
             if k % every == 0:
@@ -400,6 +430,128 @@ def integrate(
             "torque": np.transpose(np.broadcast_to(tau_rec, (n, 3, m)), (2, 0, 1)),
         }
     return run
+
+
+# ------------------------------------------------------------------------------------ the compiled step
+
+#: Set ``CTRLKIT_NUMBA=0`` to integrate with numpy even where numba is installed (same numbers, slower).
+_compiled: Any = None
+
+
+def compiled_backend() -> bool:
+    """Whether the built-in controllers' steps run compiled (numba installed and not disabled by
+    ``CTRLKIT_NUMBA=0``); either way the numbers are the same, bit for bit.
+
+    Examples
+    --------
+    >>> compiled_backend() in (True, False)
+    True
+    """
+    global _compiled
+    if os.environ.get("CTRLKIT_NUMBA", "1") == "0":
+        return False
+    if _compiled is None:
+        try:
+            from ctrlkit.rigid_body import _compiled as module
+        except ImportError:
+            module = False
+        _compiled = module
+    return _compiled is not False
+
+
+# the built-in controllers the compiled step knows, exactly (a subclass may override their methods)
+_KERNEL_METHODS = {PV: "TRACK", DIPatch: "TRACK", DIPatchTuned: "TRACK", OpenLoop: "OPEN_LOOP", RTOC: "RTOC",
+                   CLIPatch: "CLI"}  # fmt: skip
+
+
+class _CompiledStep:
+    """:func:`ctrlkit.rigid_body._compiled.step` bound to one controller and one set of draws: its fixed
+    arguments, the plan rows of each step, and placeholders for what the scenario leaves out."""
+
+    @classmethod
+    def of(
+        cls, controller, scenario: RigidBodyScenario, draws: RigidBodyDraws, plant
+    ) -> _CompiledStep | None:
+        """The compiled step for a built-in controller when the compiled backend is on, else None (a user's
+        controller, even a subclass of a built-in one, runs in numpy: its methods may differ)."""
+        name = _KERNEL_METHODS.get(type(controller))
+        if name is None or not compiled_backend():
+            return None
+        return cls(controller, getattr(_compiled, name), scenario, draws, plant)
+
+    def __init__(self, controller, method: int, scenario: RigidBodyScenario, draws: RigidBodyDraws, plant):
+        """``plant``: integrate's ``(diagonal, gyro, Jinv_d, J_c, Jinv_c)``, the arrays of its ``accel``."""
+        eye, self._none = np.eye(3), np.zeros((3, 1))
+        K = np.array(getattr(controller, "K", eye), dtype=float)
+        P = np.array(getattr(controller, "P", eye), dtype=float)
+        J0 = np.array(getattr(controller, "J0", eye), dtype=float)
+        ff = bool(getattr(controller, "transport_feedforward", False))
+        disturbed = draws.disturbance is not None
+        d_B = np.ascontiguousarray(draws.disturbance) if disturbed else self._none
+        self._fixed = (
+            K,
+            _is_diagonal(K),
+            P,
+            _is_diagonal(P),
+            J0,
+            _is_diagonal(J0),
+            ff,
+            *plant,
+            disturbed,
+            d_B,
+        )
+        self._controller, self._method = controller, method
+        self._t0 = getattr(controller, "t0", 0.0)
+        self._half, self._h = 0.5 * scenario.step, scenario.step
+        self._continuous = scenario.update == "continuous"
+        self._uses_attitude = getattr(controller, "reads_sensors", True) or getattr(
+            controller, "_uses_attitude", True
+        )
+        self._tau1 = np.empty((3, draws.trials))
+        self._target = None
+        if isinstance(controller, PV):
+            row = np.concatenate([np.ravel(controller._f0), np.ravel(controller._f), np.zeros(9)])
+            self._target = np.ascontiguousarray(np.broadcast_to(row, (3, 13)))
+        #: RTOC re-plans (``sample``) in numpy before the step, where its transcendental functions are
+        self.samples = method == _compiled.RTOC
+
+    def _row(self, t: float) -> Array:
+        v = self._controller._values(t)
+        return np.concatenate([np.ravel(v.q0), np.ravel(v.q), np.ravel(v.rate), np.ravel(v.acceleration),
+                               np.ravel(v.torque)])  # fmt: skip
+
+    def __call__(self, k, t, sigma, omega, cost, s2, held, sensing, noise) -> Array:
+        """Step ``k`` (at ``t``) in place; returns the torque at its start (3, m)."""
+        times = (t, t + self._half, t + self._h)  # the stage times, as the numpy controllers compute them
+        t_rel = np.array([s - self._t0 for s in times])
+        ref = self._target if self._target is not None else np.array([self._row(s) for s in times])
+        if held is None:
+            c1 = c2 = self._none
+        else:
+            c1, c2 = (_plain(c, sigma.shape) for c in held)
+        if sensing:
+            n0, n02, nq, n2, n_rate = noise
+            n_rate = _plain(n_rate, nq.shape)
+        else:
+            n0 = n02 = self._none[0]
+            nq = n2 = n_rate = self._none
+        _compiled.step(
+            self._method, sigma, omega, cost, s2, self._tau1, self._h, self._continuous, self._uses_attitude,
+            sensing, n0, n02, nq, n2, n_rate, ref, t_rel, held is not None, c1, c2, *self._fixed,
+        )  # fmt: skip
+        return self._tau1
+
+
+def _plain(a, shape) -> Array:
+    """``a`` as a writeable C-contiguous float array of ``shape`` (one compiled signature for all)."""
+    a = np.asarray(a, dtype=float)
+    if a.shape == shape and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(np.broadcast_to(a, shape))
+
+
+def _is_diagonal(M: Array) -> bool:
+    return not np.any(M - np.diag(np.diag(M)))
 
 
 # ---------------------------------------------------------------------------------------------- step check
@@ -475,7 +627,7 @@ def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
     unstable, coarse = [], []  # checked for every method first: one error, or one warning, per cause
     for c in controllers:
         name = c if isinstance(c, str) else getattr(c, "name", None)
-        if isinstance(c, RigidBodyController) and not isinstance(c, tuple(_classes_linear())):
+        if isinstance(c, RigidBodyController) and not isinstance(c, (PV, DIPatch, DIPatchTuned, CLIPatch)):
             continue
         if name not in _LINEAR_FEEDBACK:
             continue
@@ -516,12 +668,6 @@ def check_step(scenario: RigidBodyScenario, controllers: Sequence[Any]) -> None:
             StepSizeWarning,
             stacklevel=2,
         )
-
-
-def _classes_linear():
-    from ctrlkit.rigid_body.controllers import PV, CLIPatch, DIPatch, DIPatchTuned
-
-    return (PV, DIPatch, DIPatchTuned, CLIPatch)
 
 
 # ---------------------------------------------------------------------------------------------- the plant

@@ -1,0 +1,109 @@
+"""The compiled rigid-body step (numba) against the numpy step it mirrors: the same numbers, bit for bit.
+
+``ctrlkit/rigid_body/_compiled.py`` repeats the numpy stage code's arithmetic in the same order, and leaves
+every transcendental function to numpy, so the comparisons here are ``==``, not a tolerance: any difference
+at all is a defect (a reordered sum or a fused multiply-add would show up here as a last-bit difference).
+"""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+import ctrlkit as ck
+from ctrlkit.rigid_body import METHODS, RigidBodyScenario, engine
+from ctrlkit.rigid_body import kinematics as kin
+from ctrlkit.rigid_body.controllers import PV, make_controller
+
+_AXIS = np.array([0.3, -0.4, 0.866]) / np.linalg.norm([0.3, -0.4, 0.866])
+
+# every knob the compiled step branches on, and the states where it must do what numpy does exactly
+CASES = {
+    "default": {},
+    "zoh": {"update": "zoh"},
+    "misaligned": {"misalignment_std": 0.05},
+    "products of inertia": {"inertia": [[1.0, 0.1, 0.0], [0.1, 1.5, 0.05], [0.0, 0.05, 2.0]]},
+    "disturbed": {"disturbance_torque": (0.1, 0.2, -0.1), "disturbance_std": (0.05, 0.0, 0.02)},
+    "noise-free": {"attitude_noise_std": 0.0, "rate_noise_std": 0.0},
+    "biased, coloured": {"sensor_bias": (0.01, 0, 0, 0, 0.01, 0), "noise_correlation_time": 0.2},
+    "no transport feedforward": {"transport_feedforward": False},
+    "analytic re-plan every 5 steps": {"rtoc_solver": "analytic", "replan_interval": 0.05},
+    "optimal plan": {"plan": "optimal"},
+    # through 180 deg from N: the shadow-set switch inside the compiled step
+    "shadow set": {"attitude0": kin.rotvec_to_mrp(2.5 * _AXIS), "attitudef": kin.rotvec_to_mrp(-2.5 * _AXIS)},
+    # rtoc's sampled loop is unstable here (issue 11): non-finite and diverged trials, flagged alike
+    "diverging": {"inertia_spread": 0.9, "replan_interval": 0.1},
+}
+
+
+def _integrate(monkeypatch, method, scenario, compiled, trajectories=False):
+    monkeypatch.setenv("CTRLKIT_NUMBA", "1" if compiled else "0")
+    assert engine.compiled_backend() is compiled
+    draws = engine.draw_blocks(scenario, range(len(engine.block_sizes(scenario.trials))))
+    return engine.integrate(make_controller(method, scenario), scenario, draws, trajectories)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("method", METHODS)
+def test_compiled_step_is_the_numpy_step_bit_for_bit(monkeypatch, method, case):
+    sc = RigidBodyScenario(trials=150, **CASES[case])
+    a = _integrate(monkeypatch, method, sc, compiled=False)
+    b = _integrate(monkeypatch, method, sc, compiled=True)
+    np.testing.assert_array_equal(b.samples, a.samples)
+    np.testing.assert_array_equal(b.diverged, a.diverged)
+
+
+def test_the_diverging_case_does_diverge(monkeypatch):
+    # so that the parametrized case above compares non-finite and runaway trials, not only tame ones
+    run = _integrate(monkeypatch, "rtoc", RigidBodyScenario(trials=150, **CASES["diverging"]), compiled=True)
+    assert run.diverged.any()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_compiled_trajectories_are_the_numpy_trajectories(monkeypatch, method):
+    sc = RigidBodyScenario(trials=20, **CASES["shadow set"])
+    a = _integrate(monkeypatch, method, sc, compiled=False, trajectories=True)
+    b = _integrate(monkeypatch, method, sc, compiled=True, trajectories=True)
+    assert a.trajectories.keys() == b.trajectories.keys()
+    for name in a.trajectories:
+        np.testing.assert_array_equal(b.trajectories[name], a.trajectories[name], err_msg=name)
+
+
+def test_compare_and_replay_do_not_depend_on_the_backend(monkeypatch):
+    sc = RigidBodyScenario(trials=1500)  # two blocks, on the process pool
+    results = {}
+    for compiled in (False, True):
+        monkeypatch.setenv("CTRLKIT_NUMBA", "1" if compiled else "0")
+        res = ck.compare(["pv", "cli_patch"], sc, workers=2, progress=False, keep_samples=True)
+        results[compiled] = (res, ck.replay("cli_patch", sc, 1400))
+    (a, ra), (b, rb) = results[False], results[True]
+    for method in ("pv", "cli_patch"):
+        np.testing.assert_array_equal(b.samples[method], a.samples[method])
+    for name in ra.trajectories:
+        np.testing.assert_array_equal(rb.trajectories[name], ra.trajectories[name], err_msg=name)
+
+
+def test_a_subclass_of_a_built_in_controller_runs_in_numpy(monkeypatch):
+    # its methods may differ from the built-in ones the kernel knows, so it is never compiled
+    class Limp(PV):
+        def _torque_q(self, t, b0, b, omega_hat, held):
+            return np.zeros_like(omega_hat)
+
+    monkeypatch.setenv("CTRLKIT_NUMBA", "1")
+    sc = RigidBodyScenario(trials=10)
+    limp = Limp.from_scenario(sc)
+    plant = (True, None, None, None, None)
+    assert engine._CompiledStep.of(limp, sc, engine.draw_blocks(sc, [0]), plant) is None
+    assert (
+        engine._CompiledStep.of(make_controller("pv", sc), sc, engine.draw_blocks(sc, [0]), plant) is not None
+    )
+    run = engine.integrate(limp, sc, engine.draw_blocks(sc, [0]))
+    assert np.all(run.samples[:, 2] == 0.0)  # no torque, no cost: its own torque law flew
+    assert np.all(run.samples[:, 1] == 0.0)  # and the body never moved
+
+
+def test_ctrlkit_numba_0_turns_the_compiled_step_off(monkeypatch):
+    monkeypatch.setenv("CTRLKIT_NUMBA", "0")
+    assert engine.compiled_backend() is False
+    monkeypatch.delenv("CTRLKIT_NUMBA")
+    assert engine.compiled_backend() is True
