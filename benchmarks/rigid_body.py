@@ -15,8 +15,9 @@ installed, only the numpy rows run.
    same time grid; 30 trials per method (10 with --quick), scaled to 1000 per method; the ratio (target
    >= 300x);
 3. 10^6 trials of each of ``--methods`` (``pv`` by default; 10^5 with --quick) in a child process on every
-   core (compare's own process pool, its kernel cache warm): wall time and peak resident memory of the
-   parent and of the largest worker (target <= 15 s per method, <= 500 MB);
+   core (compare's own process pool, its kernel cache warm): wall time, the peak resident memory of the
+   parent and of the largest worker, and the peak of all the run's processes together as proportional set
+   size (shared library pages counted once; sampled every 0.1 s) (target <= 15 s per method, <= 500 MB);
    beside it the floor: the wall time to draw that run's random numbers alone, chunk by chunk exactly as the
    workers draw them, on the same number of processes.
 
@@ -122,26 +123,63 @@ def python_control_baseline(trials: int) -> dict[str, float]:
 # 3 ------------------------------------------------------------------------------------------------------
 
 CHILD = """
-import json, resource, sys, time
+import json, os, resource, sys, threading, time
 sys.path.insert(0, sys.argv[3])
 import ctrlkit as ck
 from ctrlkit.rigid_body import RigidBodyScenario
 import rigid_body as bench
 method, trials = sys.argv[1], int(sys.argv[2])
 sc = RigidBodyScenario(trials=trials)
+peak, done = [0.0], threading.Event()
+def sample():  # the run's total proportional set size (shared pages counted once), every 0.1 s
+    while not done.wait(0.1):
+        peak[0] = max(peak[0], bench.total_pss_mb(os.getpid()))
+watcher = threading.Thread(target=sample, daemon=True)
+watcher.start()
 start = time.perf_counter()
 res = ck.compare([method], sc, progress=False)
 wall = time.perf_counter() - start
+done.set()
+watcher.join()
 usage = resource.getrusage
 me, kids = usage(resource.RUSAGE_SELF), usage(resource.RUSAGE_CHILDREN)
-parent, worker = me.ru_maxrss, kids.ru_maxrss  # KiB; RUSAGE_CHILDREN: the largest worker
+worker = kids.ru_maxrss  # KiB; RUSAGE_CHILDREN: the largest worker
 cpu = me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 floor, floor_cpu = bench.draw_floor(sc)
 st = res.statistics[method]
-print(json.dumps({"wall": wall, "cpu": cpu, "parent_mb": parent / 1024, "worker_mb": worker / 1024,
-                  "draw_floor": floor, "draw_floor_cpu": floor_cpu, "trials": st.trials,
-                  "cost_mean": st.cost.mean}))
+print(json.dumps({"wall": wall, "cpu": cpu, "parent_mb": bench.own_peak_mb(), "worker_mb": worker / 1024,
+                  "total_pss_mb": peak[0], "draw_floor": floor, "draw_floor_cpu": floor_cpu,
+                  "trials": st.trials, "cost_mean": st.cost.mean}))
 """
+
+
+def own_peak_mb() -> float:
+    """This process's peak resident set (``VmHWM``), MB. Not ``ru_maxrss``: Linux carries that over an
+    ``exec`` from the process that forked it, so a child of a large benchmark process inherits its peak."""
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM")) / 1024
+
+
+def total_pss_mb(pid: int) -> float:
+    """The proportional set size of ``pid`` and its children, MB: each shared page (numba's LLVM library,
+    numpy's) divided among the processes that map it, so the sum is the memory the run really occupies."""
+    pids = [pid]
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as stat:
+                    if int(stat.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        pids.append(int(entry))
+            except (OSError, ValueError, IndexError):
+                continue
+    total = 0
+    for p in pids:
+        try:
+            with open(f"/proc/{p}/smaps_rollup") as rollup:
+                total += next(int(line.split()[1]) for line in rollup if line.startswith("Pss:"))
+        except (OSError, StopIteration):
+            continue
+    return total / 1024
 
 
 def _draw_chunks(args) -> float:
@@ -224,8 +262,8 @@ def report(out: dict) -> str:
     for big in out["big"]:
         lines.append(
             f"    {big['method']:<15} {big['backend']:<8} {big['wall']:5.1f} s  (CPU {big['cpu']:5.1f} s)  "
-            f"peak RSS parent {big['parent_mb']:.0f} MB + largest worker {big['worker_mb']:.0f} MB; "
-            f"drawing its random numbers alone {big['draw_floor']:.1f} s"
+            f"peak RSS parent {big['parent_mb']:.0f} MB, largest worker {big['worker_mb']:.0f} MB, all "
+            f"processes (PSS) {big['total_pss_mb']:.0f} MB; the draws alone {big['draw_floor']:.1f} s"
         )
     return "\n".join(lines)
 
