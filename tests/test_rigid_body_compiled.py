@@ -3,6 +3,8 @@
 ``ctrlkit/rigid_body/_compiled.py`` repeats the numpy stage code's arithmetic in the same order, and leaves
 every transcendental function to numpy, so the comparisons here are ``==``, not a tolerance: any difference
 at all is a defect (a reordered sum or a fused multiply-add would show up here as a last-bit difference).
+``assert_array_equal`` counts NaN equal to NaN: a diverged trial's NaN may carry the other sign bit (which of
+two NaN operands propagates depends on their order), and is flagged diverged in both.
 """
 
 import numpy as np
@@ -107,3 +109,44 @@ def test_ctrlkit_numba_0_turns_the_compiled_step_off(monkeypatch):
     assert engine.compiled_backend() is False
     monkeypatch.delenv("CTRLKIT_NUMBA")
     assert engine.compiled_backend() is True
+
+
+def test_a_controller_changed_after_it_was_built_flies_the_same_in_both(monkeypatch):
+    # numpy flies the gain and inertia matrices a controller prepares when built; so does the compiled step
+    sc = RigidBodyScenario(trials=20)
+    runs = []
+    for compiled in (False, True):
+        monkeypatch.setenv("CTRLKIT_NUMBA", "1" if compiled else "0")
+        pv = make_controller("pv", sc)
+        pv.K = 2.0 * pv.K  # a new public attribute, not the matrix it flies
+        runs.append(engine.integrate(pv, sc, engine.draw_blocks(sc, [0])))
+    np.testing.assert_array_equal(runs[1].samples, runs[0].samples)
+    for method in ("rtoc", "cli_patch"):  # an edit in place is refused rather than ignored
+        with pytest.raises(ValueError, match="read-only"):
+            make_controller(method, sc).J0[0, 1] = 0.2
+
+
+def test_hand_made_draws_that_broadcast_run_in_numpy(monkeypatch):
+    # the compiled step indexes per-trial arrays trial by trial; a length-1 axis that numpy broadcasts must
+    # not be read past its end
+    import dataclasses
+
+    sc = RigidBodyScenario(trials=20, disturbance_torque=(0.3, -0.2, 0.1))
+    d = engine.draw_blocks(sc, [0])
+    hand_made = {
+        "disturbance": dataclasses.replace(d, disturbance=np.array([[0.3], [-0.2], [0.1]])),
+        "inertia": dataclasses.replace(d, inertia=np.ascontiguousarray(d.inertia[:1])),
+        "noise": dataclasses.replace(d, noise=np.ascontiguousarray(d.noise[:, :, :1])),
+    }
+    monkeypatch.setenv("CTRLKIT_NUMBA", "1")
+    for name, draws in hand_made.items():
+        assert not engine._per_trial_shapes(sc, draws), name
+        a = _integrate_draws(monkeypatch, "pv", sc, draws, compiled=False)
+        b = _integrate_draws(monkeypatch, "pv", sc, draws, compiled=True)
+        np.testing.assert_array_equal(b.samples, a.samples, err_msg=name)
+    assert engine._per_trial_shapes(sc, d)
+
+
+def _integrate_draws(monkeypatch, method, scenario, draws, compiled):
+    monkeypatch.setenv("CTRLKIT_NUMBA", "1" if compiled else "0")
+    return engine.integrate(make_controller(method, scenario), scenario, draws)

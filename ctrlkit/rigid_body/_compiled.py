@@ -7,6 +7,8 @@ RTOC's re-plan, the figures of merit — so this module does only ``+ - * /``, `
 correctly rounded, in exactly the order the numpy code does them (each helper names the numpy code it
 mirrors). The two backends therefore give the same numbers bit for bit (``tests/test_rigid_body_compiled.py``
 checks it with ``==`` for every method and knob), and a trial replays identically whichever backend flew it.
+The one exception is a diverged trial's NaN, which may come out with the other sign bit (the operand order of
+an operation on two NaNs decides which one propagates): it is NaN, and flagged diverged, in both.
 
 Numba compiles without ``fastmath``, so LLVM neither reassociates nor contracts ``a * b + c`` into a fused
 multiply-add, either of which would change the last bit. The loop over trials holds one trial's whole step

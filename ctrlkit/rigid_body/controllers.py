@@ -127,6 +127,14 @@ def _gain(name: str, value: Any) -> Array:
     return a
 
 
+def _frozen(value: Any) -> Array:
+    """A read-only float copy: the controller flies what it prepares from it when built, so an edit in place
+    would be ignored."""
+    a = np.array(value, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
 def _target_quat(sigma_FN: Any) -> tuple[Array, Array]:
     sigma = np.asarray(sigma_FN, dtype=float).reshape(3, 1)
     return f.mrp_to_quat(sigma)
@@ -256,7 +264,7 @@ class RTOC(RigidBodyController):
         transport_feedforward: bool = True,
     ) -> None:
         self.plan = plan
-        self.J0 = np.array(inertia3("inertia", inertia))
+        self.J0 = _frozen(inertia3("inertia", inertia))
         self.attitudef = tuple(float(x) for x in np.reshape(attitudef, 3))
         self.t0, self.tf = float(t0), float(tf)
         self.solver = v.choice("solver", solver, RTOC_SOLVERS)
@@ -362,7 +370,7 @@ class CLIPatch(RigidBodyController):
         self, K: Any, P: Any, inertia: Any, plan: RigidBodyPlan, transport_feedforward: bool = True
     ) -> None:
         self.K, self.P, self.plan = _gain("K", K), _gain("P", P), plan
-        self.J0 = np.array(inertia3("inertia", inertia))
+        self.J0 = _frozen(inertia3("inertia", inertia))
         self.transport_feedforward = bool(transport_feedforward)
         self._values = _PlanCache(plan)
         self._K, self._P, self._J0 = f.Matrix(self.K), f.Matrix(self.P), f.Matrix(self.J0)

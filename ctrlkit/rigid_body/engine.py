@@ -475,31 +475,21 @@ class _CompiledStep:
         """The compiled step for a built-in controller when the compiled backend is on, else None (a user's
         controller, even a subclass of a built-in one, runs in numpy: its methods may differ)."""
         name = _KERNEL_METHODS.get(type(controller))
-        if name is None or not compiled_backend():
+        if name is None or not _per_trial_shapes(scenario, draws) or not compiled_backend():
             return None
         return cls(controller, getattr(_compiled, name), scenario, draws, plant)
 
     def __init__(self, controller, method: int, scenario: RigidBodyScenario, draws: RigidBodyDraws, plant):
         """``plant``: integrate's ``(diagonal, gyro, Jinv_d, J_c, Jinv_c)``, the arrays of its ``accel``."""
-        eye, self._none = np.eye(3), np.zeros((3, 1))
-        K = np.array(getattr(controller, "K", eye), dtype=float)
-        P = np.array(getattr(controller, "P", eye), dtype=float)
-        J0 = np.array(getattr(controller, "J0", eye), dtype=float)
+        self._none = np.zeros((3, 1))
+        # the matrices the numpy code flies: the controller's f.Matrix copies, made when it was built
+        K, Kd = _flown(getattr(controller, "_K", None))
+        P, Pd = _flown(getattr(controller, "_P", None))
+        J0, J0d = _flown(getattr(controller, "_J0", None))
         ff = bool(getattr(controller, "transport_feedforward", False))
         disturbed = draws.disturbance is not None
         d_B = np.ascontiguousarray(draws.disturbance) if disturbed else self._none
-        self._fixed = (
-            K,
-            _is_diagonal(K),
-            P,
-            _is_diagonal(P),
-            J0,
-            _is_diagonal(J0),
-            ff,
-            *plant,
-            disturbed,
-            d_B,
-        )
+        self._fixed = (K, Kd, P, Pd, J0, J0d, ff, *plant, disturbed, d_B)
         self._controller, self._method = controller, method
         self._t0 = getattr(controller, "t0", 0.0)
         self._half, self._h = 0.5 * scenario.step, scenario.step
@@ -550,8 +540,25 @@ def _plain(a, shape) -> Array:
     return np.array(np.broadcast_to(a, shape))
 
 
-def _is_diagonal(M: Array) -> bool:
-    return not np.any(M - np.diag(np.diag(M)))
+def _flown(matrix: f.Matrix | None) -> tuple[Array, bool]:
+    """A controller's ``_fast.Matrix`` as the compiled step takes it: the 3x3 values its ``@`` multiplies by
+    (its diagonal, or its columns) and whether it is diagonal; the identity for none."""
+    if matrix is None:
+        return np.eye(3), True
+    if matrix.diagonal is not None:
+        return np.diag(matrix.diagonal[:, 0]), True
+    return np.hstack(matrix.columns), False
+
+
+def _per_trial_shapes(scenario: RigidBodyScenario, draws: RigidBodyDraws) -> bool:
+    """Whether every per-trial array of ``draws`` has one entry per trial, as :func:`draw_blocks` makes them;
+    the compiled step indexes them trial by trial, where numpy would broadcast a hand-made length-1 axis."""
+    m = draws.trials
+    return (
+        np.shape(draws.inertia) == (m, 3, 3)
+        and (draws.noise is None or np.shape(draws.noise) == (scenario.steps, 6, m))
+        and (draws.disturbance is None or np.shape(draws.disturbance) == (3, m))
+    )
 
 
 # ---------------------------------------------------------------------------------------------- step check
