@@ -9,6 +9,8 @@ two NaN operands propagates depends on their order), and is flagged diverged in 
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
 pytest.importorskip("numba")
 
@@ -150,3 +152,74 @@ def test_hand_made_draws_that_broadcast_run_in_numpy(monkeypatch):
 def _integrate_draws(monkeypatch, method, scenario, draws, compiled):
     monkeypatch.setenv("CTRLKIT_NUMBA", "1" if compiled else "0")
     return engine.integrate(make_controller(method, scenario), scenario, draws)
+
+
+def test_ctrlkit_numba_accepts_the_usual_spellings_of_off(monkeypatch):
+    for off in ("0", "false", "No", " OFF "):
+        monkeypatch.setenv("CTRLKIT_NUMBA", off)
+        assert engine.compiled_backend() is False, off
+    monkeypatch.setenv("CTRLKIT_NUMBA", "1")
+    assert engine.compiled_backend() is True
+
+
+def test_numba_disable_jit_means_numpy(monkeypatch):
+    # with the JIT disabled the kernel would run as plain Python, 10-14x slower than numpy
+    import numba
+
+    monkeypatch.setattr(numba.config, "DISABLE_JIT", True)
+    assert engine.compiled_backend() is False
+
+
+_random_scenarios = st.fixed_dictionaries(
+    {
+        "trials": st.sampled_from([2, 3, 17, 150]),
+        "step": st.sampled_from([0.01, 0.02, 0.005]),
+        "start_time": st.sampled_from([0.0, 0.25, 1000.1]),
+        "inertia_spread": st.floats(0.0, 0.5),
+        "misalignment_std": st.sampled_from([0.0, 0.02]),
+        "attitude_noise_std": st.sampled_from([0.0, 0.01, 0.05]),
+        "rate_noise_std": st.sampled_from([0.0, 0.01]),
+        "update": st.sampled_from(["continuous", "zoh"]),
+        "transport_feedforward": st.booleans(),
+        "rtoc_solver": st.sampled_from(["pinv", "solve", "lstsq", "analytic"]),
+        "det_threshold": st.sampled_from([0.0, 1e-3, 0.05]),
+        "replan_interval": st.sampled_from([None, 0.04]),
+        "kp_tuned": st.sampled_from([280.0, 150.0]),
+        "angle": st.floats(0.1, 3.0),
+        "axis": st.tuples(st.floats(0.1, 1), st.floats(-1, 1), st.floats(-1, 1)),
+    }
+)
+
+
+@settings(
+    max_examples=15,
+    deadline=None,
+    # monkeypatch only sets CTRLKIT_NUMBA, explicitly before every integration
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(fields=_random_scenarios)
+def test_random_scenarios_agree_bit_for_bit(monkeypatch, fields):
+    fields = dict(fields)
+    angle, axis = fields.pop("angle"), fields.pop("axis")
+    fields["final_time"] = fields["start_time"] + 1.0
+    if fields["replan_interval"] is None:
+        del fields["replan_interval"]
+    else:
+        fields["replan_interval"] = 4 * fields["step"]
+    try:
+        sc = RigidBodyScenario.slew(angle, axis, **fields)
+    except ValueError as error:  # a combination the scenario refuses
+        event(f"refused by the scenario: {str(error)[:60]}")
+        return
+    for method in METHODS:
+        try:
+            a = _integrate(monkeypatch, method, sc, compiled=False, trajectories=True)
+        except ValueError:  # e.g. a matrix re-plan refused near the end with det_threshold = 0
+            event(f"{method} refused")
+            continue
+        event("compared")
+        b = _integrate(monkeypatch, method, sc, compiled=True, trajectories=True)
+        np.testing.assert_array_equal(b.samples, a.samples, err_msg=method)
+        np.testing.assert_array_equal(b.diverged, a.diverged, err_msg=method)
+        for name in a.trajectories:
+            np.testing.assert_array_equal(b.trajectories[name], a.trajectories[name], err_msg=name)

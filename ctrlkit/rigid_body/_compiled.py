@@ -6,7 +6,8 @@ classes. Everything that needs a transcendental function stays in numpy — the 
 RTOC's re-plan, the figures of merit — so this module does only ``+ - * /``, ``abs`` and ``copysign``, each
 correctly rounded, in exactly the order the numpy code does them (each helper names the numpy code it
 mirrors). The two backends therefore give the same numbers bit for bit (``tests/test_rigid_body_compiled.py``
-checks it with ``==`` for every method and knob), and a trial replays identically whichever backend flew it.
+checks it with ``==`` for every method under each knob the kernel branches on, and on random
+scenarios), and a trial replays identically whichever backend flew it.
 The one exception is a diverged trial's NaN, which may come out with the other sign bit (the operand order of
 an operation on two NaNs decides which one propagates): it is NaN, and flagged diverged, in both.
 

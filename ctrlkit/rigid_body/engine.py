@@ -31,7 +31,7 @@ that defines only ``sample``/``torque`` receives its MRP, as the contract says.
 
 With numba installed (the ``fast`` extra), each step of a built-in controller runs compiled
 (:mod:`ctrlkit.rigid_body._compiled`: the same arithmetic in the same order, so the same numbers bit for bit,
-2-2.6 times faster); the noise rotations and RTOC's re-plan stay in numpy. ``CTRLKIT_NUMBA=0`` turns it off,
+1.9-2.6 times faster); the noise rotations and RTOC's re-plan stay in numpy. ``CTRLKIT_NUMBA=0`` turns it off,
 and :func:`compiled_backend` says whether it is on.
 """
 
@@ -434,8 +434,10 @@ def integrate(
 
 # ------------------------------------------------------------------------------------ the compiled step
 
-#: Set ``CTRLKIT_NUMBA=0`` to integrate with numpy even where numba is installed (same numbers, slower).
+#: Set ``CTRLKIT_NUMBA=0`` (or ``false``, ``no``, ``off``) to integrate with numpy even where numba is
+#: installed (the same numbers, slower).
 _compiled: Any = None
+_OFF = ("0", "false", "no", "off")
 
 
 def compiled_backend() -> bool:
@@ -448,7 +450,7 @@ def compiled_backend() -> bool:
     True
     """
     global _compiled
-    if os.environ.get("CTRLKIT_NUMBA", "1") == "0":
+    if os.environ.get("CTRLKIT_NUMBA", "1").strip().lower() in _OFF:
         return False
     if _compiled is None:
         try:
@@ -456,7 +458,11 @@ def compiled_backend() -> bool:
         except ImportError:
             module = False
         _compiled = module
-    return _compiled is not False
+    if _compiled is False:
+        return False
+    import numba  # imported by the module above
+
+    return not numba.config.DISABLE_JIT  # NUMBA_DISABLE_JIT=1 would run the kernel as slow plain Python
 
 
 # the built-in controllers the compiled step knows, exactly (a subclass may override their methods)
