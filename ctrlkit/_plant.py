@@ -73,6 +73,10 @@ class Plant(abc.ABC):
     def divergence(self, scenario: Any) -> float:
         """The manoeuvre's own scale: states beyond a large multiple of it are marked diverged."""
 
+    def prepare(self) -> None:  # noqa: B027 - an optional hook, empty by default
+        """One-off work of a process before its first timed integration (loading compiled code), so that a
+        method's measured burden is its own; the default does nothing."""
+
     @abc.abstractmethod
     def trial_parameters(self, draws: Any) -> dict[str, Array]:
         """Per-trial dispersions of ``draws`` (trials first), e.g. ``{"inertia": (m,)}``."""

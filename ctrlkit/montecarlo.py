@@ -389,6 +389,7 @@ def _run_chunk(plant: Plant, scenario, controllers: dict[str, Any], blocks: rang
     draws = plant.draw_blocks(scenario, blocks, reuse=scratch.get(plant.name))
     scratch[plant.name] = draws
     sizes = _engine.block_sizes(scenario.trials)
+    plant.prepare()
     out = {}
     for label, ctrl in controllers.items():
         start = time.perf_counter()

@@ -223,3 +223,25 @@ def test_random_scenarios_agree_bit_for_bit(monkeypatch, fields):
         np.testing.assert_array_equal(b.diverged, a.diverged, err_msg=method)
         for name in a.trajectories:
             np.testing.assert_array_equal(b.trajectories[name], a.trajectories[name], err_msg=name)
+
+
+def test_the_kernel_is_loaded_before_the_first_timed_integration(monkeypatch):
+    # importing numba and loading the kernel (~0.5 s, or compiling it once) must not count as the first
+    # method's burden: the plant prepares before the chunk's timed integrations
+    from ctrlkit.rigid_body import _compiled
+
+    calls = []
+    integrate = engine.PLANT.integrate
+
+    def counted(*args, **kwargs):
+        calls.append("integrate")
+        return integrate(*args, **kwargs)
+
+    monkeypatch.setattr(engine.PLANT, "prepare", lambda: calls.append("prepare"))
+    monkeypatch.setattr(engine.PLANT, "integrate", counted)
+    ck.compare(["pv", "rtoc"], RigidBodyScenario(trials=10), workers=1, progress=False)
+    assert calls == ["prepare", "integrate", "integrate"]
+    monkeypatch.undo()
+    monkeypatch.setenv("CTRLKIT_NUMBA", "1")
+    engine.PLANT.prepare()
+    assert _compiled._warm

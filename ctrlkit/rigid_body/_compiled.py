@@ -21,8 +21,9 @@ from __future__ import annotations
 import math
 
 import numba as nb
+import numpy as np
 
-__all__ = ["CLI", "OPEN_LOOP", "RTOC", "TRACK", "step"]
+__all__ = ["CLI", "OPEN_LOOP", "RTOC", "TRACK", "step", "warm"]
 
 # the kernel's methods: TRACK is pv (its reference the target) and both plan-tracking patches
 TRACK, OPEN_LOOP, RTOC, CLI = 0, 1, 2, 3
@@ -301,3 +302,21 @@ def step(  # the kernel's whole state, passed flat so that numba types it once
             ss = _dot(y0, y1, y2, y0, y1, y2)
         sigma[0, i], sigma[1, i], sigma[2, i] = y0, y1, y2
         s2[i] = ss
+
+
+_warm = False
+
+
+def warm() -> None:
+    """Load :func:`step` for the argument types ``engine._CompiledStep`` passes (compiling it the first time
+    after installation), on zero trials; once per process."""
+    global _warm
+    if _warm:
+        return
+    v0, v1, v2, v3 = np.zeros(0), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3, 0))
+    step(
+        TRACK, v1, v1.copy(), v0, v0.copy(), v1.copy(), 0.01, True, True, True, v0, v0, v1, v1, v1,
+        np.zeros((3, 13)), np.zeros(3), False, v1, v1, v2, True, v2, True, v2, True, True, True, v1, v1,
+        v3, v3, False, v1,
+    )  # fmt: skip
+    _warm = True

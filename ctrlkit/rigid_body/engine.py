@@ -711,6 +711,10 @@ class RigidBodyPlant(Plant):
     def divergence(self, scenario):
         return divergence(scenario)
 
+    def prepare(self):
+        if compiled_backend():  # import numba and load (or, once per installation, compile) the kernel
+            _compiled.warm()
+
     def trial_parameters(self, draws):
         params = {"inertia": draws.inertia, "inertia_u": draws.u}
         if draws.delta is not None:
