@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -130,10 +131,10 @@ from ctrlkit.rigid_body import RigidBodyScenario
 import rigid_body as bench
 method, trials = sys.argv[1], int(sys.argv[2])
 sc = RigidBodyScenario(trials=trials)
-peak, done = [0.0], threading.Event()
+readings, done = [], threading.Event()
 def sample():  # the run's total proportional set size (shared pages counted once), every 0.1 s
     while not done.wait(0.1):
-        peak[0] = max(peak[0], bench.total_pss_mb(os.getpid()))
+        readings.append(bench.total_pss_mb(os.getpid()))
 watcher = threading.Thread(target=sample, daemon=True)
 watcher.start()
 start = time.perf_counter()
@@ -141,6 +142,7 @@ res = ck.compare([method], sc, progress=False)
 wall = time.perf_counter() - start
 done.set()
 watcher.join()
+peak_pss = max((r for r in readings if r == r), default=float("nan"))  # NaN: /proc was unreadable
 usage = resource.getrusage
 me, kids = usage(resource.RUSAGE_SELF), usage(resource.RUSAGE_CHILDREN)
 worker = kids.ru_maxrss  # KiB; RUSAGE_CHILDREN: the largest worker
@@ -148,7 +150,7 @@ cpu = me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 floor, floor_cpu = bench.draw_floor(sc)
 st = res.statistics[method]
 print(json.dumps({"wall": wall, "cpu": cpu, "parent_mb": bench.own_peak_mb(), "worker_mb": worker / 1024,
-                  "total_pss_mb": peak[0], "draw_floor": floor, "draw_floor_cpu": floor_cpu,
+                  "total_pss_mb": peak_pss, "draw_floor": floor, "draw_floor_cpu": floor_cpu,
                   "trials": st.trials, "cost_mean": st.cost.mean}))
 """
 
@@ -172,14 +174,15 @@ def total_pss_mb(pid: int) -> float:
                         pids.append(int(entry))
             except (OSError, ValueError, IndexError):
                 continue
-    total = 0
+    total, read = 0, False
     for p in pids:
         try:
             with open(f"/proc/{p}/smaps_rollup") as rollup:
                 total += next(int(line.split()[1]) for line in rollup if line.startswith("Pss:"))
+                read = True
         except (OSError, StopIteration):
             continue
-    return total / 1024
+    return total / 1024 if read else math.nan  # NaN, not 0 MB, where /proc has no smaps_rollup
 
 
 def _draw_chunks(args) -> float:

@@ -97,9 +97,10 @@ def test_a_subclass_of_a_built_in_controller_runs_in_numpy(monkeypatch):
     sc = RigidBodyScenario(trials=10)
     limp = Limp.from_scenario(sc)
     plant = (True, None, None, None, None)
-    assert engine._CompiledStep.of(limp, sc, engine.draw_blocks(sc, [0]), plant) is None
+    assert engine._CompiledStep.of(limp, sc, engine.draw_blocks(sc, [0]), plant, True) is None
     assert (
-        engine._CompiledStep.of(make_controller("pv", sc), sc, engine.draw_blocks(sc, [0]), plant) is not None
+        engine._CompiledStep.of(make_controller("pv", sc), sc, engine.draw_blocks(sc, [0]), plant, True)
+        is not None
     )
     run = engine.integrate(limp, sc, engine.draw_blocks(sc, [0]))
     assert np.all(run.samples[:, 2] == 0.0)  # no torque, no cost: its own torque law flew
@@ -244,4 +245,26 @@ def test_the_kernel_is_loaded_before_the_first_timed_integration(monkeypatch):
     monkeypatch.undo()
     monkeypatch.setenv("CTRLKIT_NUMBA", "1")
     engine.PLANT.prepare()
-    assert _compiled._warm
+    assert engine._compiled is _compiled and len(_compiled.step.signatures) == 1  # compiled at import
+
+
+def test_the_kernel_has_one_signature_and_refuses_other_types():
+    # a read-only or non-contiguous array would otherwise compile a second version silently (about 14 s)
+    from ctrlkit.rigid_body import _compiled
+
+    def arguments(sigma):  # valid arguments for zero trials, with the given sigma
+        v0, v1, v2, v3 = np.zeros(0), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3, 0))
+        return (
+            _compiled.TRACK, sigma, v1.copy(), v0, v0.copy(), v1.copy(), 0.01, True, True, True, v0, v0, v1,
+            v1, v1, np.zeros((3, 13)), np.zeros(3), False, v1, v1, v2, True, v2, True, v2, True, True, True,
+            v1, v1, v3, v3, False, v1,
+        )  # fmt: skip
+
+    _compiled.step(*arguments(np.zeros((3, 0))))  # the signature the engine uses
+    frozen = np.zeros((3, 0))
+    frozen.setflags(write=False)
+    strided = np.zeros((3, 4))[:, ::2]
+    for sigma in (frozen, strided):
+        with pytest.raises(TypeError):
+            _compiled.step(*arguments(sigma))
+    assert len(_compiled.step.signatures) == 1

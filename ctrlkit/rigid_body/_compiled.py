@@ -21,9 +21,8 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
 
-__all__ = ["CLI", "OPEN_LOOP", "RTOC", "TRACK", "step", "warm"]
+__all__ = ["CLI", "OPEN_LOOP", "RTOC", "TRACK", "step"]
 
 # the kernel's methods: TRACK is pv (its reference the target) and both plan-tracking patches
 TRACK, OPEN_LOOP, RTOC, CLI = 0, 1, 2, 3
@@ -234,7 +233,17 @@ def _combine(x, d1, d2, d3, d4, sixth, j):
     return ((d1[j] + d4[j]) + (d2[j] + d3[j]) * 2.0) * sixth + x[j]
 
 
-@nb.njit(**_options)
+# step's one signature, compiled (or loaded from numba's cache) when this module is imported: a call with any
+# other types (a read-only or non-contiguous array) is a TypeError, never a silent second compilation
+_b, _f8, _i8 = nb.boolean, nb.float64, nb.int64
+_v, _m, _t = nb.float64[::1], nb.float64[:, ::1], nb.float64[:, :, ::1]
+_SIGNATURE = nb.void(
+    _i8, _m, _m, _v, _v, _m, _f8, _b, _b, _b, _v, _v, _m, _m, _m,
+    _m, _v, _b, _m, _m, _m, _b, _m, _b, _m, _b, _b, _b, _m, _m, _t, _t, _b, _m,
+)  # fmt: skip
+
+
+@nb.njit(_SIGNATURE, **_options)
 def step(  # the kernel's whole state, passed flat so that numba types it once
     method, sigma, omega, cost, s2, tau1, h, continuous, uses_attitude, sensing, n0, n02, nq, n2, n_rate,
     ref, t_rel, held, c1, c2, K, Kd, P, Pd, J0, J0d, ff, diagonal, gyro, Jinv_d, J_c, Jinv_c, disturbed, d_B,
@@ -302,21 +311,3 @@ def step(  # the kernel's whole state, passed flat so that numba types it once
             ss = _dot(y0, y1, y2, y0, y1, y2)
         sigma[0, i], sigma[1, i], sigma[2, i] = y0, y1, y2
         s2[i] = ss
-
-
-_warm = False
-
-
-def warm() -> None:
-    """Load :func:`step` for the argument types ``engine._CompiledStep`` passes (compiling it the first time
-    after installation), on zero trials; once per process."""
-    global _warm
-    if _warm:
-        return
-    v0, v1, v2, v3 = np.zeros(0), np.zeros((3, 0)), np.zeros((3, 3)), np.zeros((3, 3, 0))
-    step(
-        TRACK, v1, v1.copy(), v0, v0.copy(), v1.copy(), 0.01, True, True, True, v0, v0, v1, v1, v1,
-        np.zeros((3, 13)), np.zeros(3), False, v1, v1, v2, True, v2, True, v2, True, True, True, v1, v1,
-        v3, v3, False, v1,
-    )  # fmt: skip
-    _warm = True

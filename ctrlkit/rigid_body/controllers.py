@@ -122,14 +122,12 @@ def _gain(name: str, value: Any) -> Array:
         a = np.diag(a)
     if a.shape != (3, 3) or not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be a finite 3x3 matrix (or its 3 diagonal entries), got {value!r}")
-    a = a.copy()
-    a.setflags(write=False)
-    return a
+    return _frozen(a)
 
 
 def _frozen(value: Any) -> Array:
-    """A read-only float copy: the controller flies what it prepares from it when built, so an edit in place
-    would be ignored."""
+    """A read-only float copy: a controller flies what it prepares from its matrices when built, so an edit in
+    place would be ignored."""
     a = np.array(value, dtype=float)
     a.setflags(write=False)
     return a

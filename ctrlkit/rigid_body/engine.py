@@ -365,7 +365,9 @@ def integrate(
 
     held = None
     s2 = None
-    compiled = _CompiledStep.of(controller, scenario, draws, (diagonal, gyro, Jinv_d, J_c, Jinv_c))
+    compiled = _CompiledStep.of(
+        controller, scenario, draws, (diagonal, gyro, Jinv_d, J_c, Jinv_c), uses_attitude
+    )
     if compiled is not None:
         sigma = sigma.copy()  # the compiled step works in place
     with np.errstate(all="ignore"):  # a diverging trial is flagged below, not warned about per step
@@ -381,7 +383,7 @@ def integrate(
             if compiled is not None:  # the same step compiled: the same numbers, bit for bit
                 if compiled.samples and k % every == 0:
                     held = sample(t, *attitude(sigma, s2, c), omega + n_rate)
-                tau1 = compiled(k, t, sigma, omega, cost, s2, held, sensing, (n0, n02, nq, n2, n_rate))
+                tau1 = compiled(t, sigma, omega, cost, s2, held, sensing, (n0, n02, nq, n2, n_rate))
                 if trajectories:
                     tau_rec[k] = tau1
                     sig_rec[k + 1], om_rec[k + 1] = sigma, omega
@@ -457,6 +459,14 @@ def compiled_backend() -> bool:
             from ctrlkit.rigid_body import _compiled as module
         except ImportError:
             module = False
+        except Exception as error:  # numba there but the kernel not compiled or loaded: say so, use numpy
+            warnings.warn(
+                f"the compiled rigid-body step could not be loaded ({type(error).__name__}: {error}); "
+                "integrating with numpy (the same numbers, slower)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            module = False
         _compiled = module
     if _compiled is False:
         return False
@@ -476,17 +486,18 @@ class _CompiledStep:
 
     @classmethod
     def of(
-        cls, controller, scenario: RigidBodyScenario, draws: RigidBodyDraws, plant
+        cls, controller, scenario: RigidBodyScenario, draws: RigidBodyDraws, plant, uses_attitude: bool
     ) -> _CompiledStep | None:
         """The compiled step for a built-in controller when the compiled backend is on, else None (a user's
         controller, even a subclass of a built-in one, runs in numpy: its methods may differ)."""
         name = _KERNEL_METHODS.get(type(controller))
         if name is None or not _per_trial_shapes(scenario, draws) or not compiled_backend():
             return None
-        return cls(controller, getattr(_compiled, name), scenario, draws, plant)
+        return cls(controller, getattr(_compiled, name), scenario, draws, plant, uses_attitude)
 
-    def __init__(self, controller, method: int, scenario: RigidBodyScenario, draws: RigidBodyDraws, plant):
-        """``plant``: integrate's ``(diagonal, gyro, Jinv_d, J_c, Jinv_c)``, the arrays of its ``accel``."""
+    def __init__(self, controller, method, scenario, draws, plant, uses_attitude):
+        """``plant``: integrate's ``(diagonal, gyro, Jinv_d, J_c, Jinv_c)``, the arrays of its ``accel``;
+        ``uses_attitude``: whether the controller needs the sensed attitude (integrate's flag)."""
         self._none = np.zeros((3, 1))
         # the matrices the numpy code flies: the controller's f.Matrix copies, made when it was built
         K, Kd = _flown(getattr(controller, "_K", None))
@@ -500,9 +511,7 @@ class _CompiledStep:
         self._t0 = getattr(controller, "t0", 0.0)
         self._half, self._h = 0.5 * scenario.step, scenario.step
         self._continuous = scenario.update == "continuous"
-        self._uses_attitude = getattr(controller, "reads_sensors", True) or getattr(
-            controller, "_uses_attitude", True
-        )
+        self._uses_attitude = uses_attitude
         self._tau1 = np.empty((3, draws.trials))
         self._target = None
         if isinstance(controller, PV):
@@ -516,8 +525,8 @@ class _CompiledStep:
         return np.concatenate([np.ravel(v.q0), np.ravel(v.q), np.ravel(v.rate), np.ravel(v.acceleration),
                                np.ravel(v.torque)])  # fmt: skip
 
-    def __call__(self, k, t, sigma, omega, cost, s2, held, sensing, noise) -> Array:
-        """Step ``k`` (at ``t``) in place; returns the torque at its start (3, m)."""
+    def __call__(self, t, sigma, omega, cost, s2, held, sensing, noise) -> Array:
+        """The step from ``t``, in place; returns the torque at its start (3, m)."""
         times = (t, t + self._half, t + self._h)  # the stage times, as the numpy controllers compute them
         t_rel = np.array([s - self._t0 for s in times])
         ref = self._target if self._target is not None else np.array([self._row(s) for s in times])
@@ -712,8 +721,7 @@ class RigidBodyPlant(Plant):
         return divergence(scenario)
 
     def prepare(self):
-        if compiled_backend():  # import numba and load (or, once per installation, compile) the kernel
-            _compiled.warm()
+        compiled_backend()  # imports numba and loads (or, once per installation, compiles) the kernel
 
     def trial_parameters(self, draws):
         params = {"inertia": draws.inertia, "inertia_u": draws.u}
