@@ -268,3 +268,28 @@ def test_the_kernel_has_one_signature_and_refuses_other_types():
         with pytest.raises(TypeError):
             _compiled.step(*arguments(sigma))
     assert len(_compiled.step.signatures) == 1
+
+
+def test_a_kernel_that_cannot_be_loaded_is_a_warning_and_numpy(monkeypatch):
+    # e.g. numba installed but no writable cache directory: say so once, then integrate with numpy
+    import sys
+
+    import ctrlkit.rigid_body
+
+    class Refusing:
+        def find_spec(self, name, path=None, target=None):
+            if name == "ctrlkit.rigid_body._compiled":
+                raise RuntimeError("cannot cache function 'step': no locator available")
+            return None
+
+    monkeypatch.setattr(sys, "meta_path", [Refusing(), *sys.meta_path])
+    monkeypatch.delitem(sys.modules, "ctrlkit.rigid_body._compiled", raising=False)
+    monkeypatch.delattr(ctrlkit.rigid_body, "_compiled", raising=False)
+    monkeypatch.setattr(engine, "_compiled", None)
+    monkeypatch.setenv("CTRLKIT_NUMBA", "1")
+    with pytest.warns(RuntimeWarning, match="could not be loaded.*no locator available.*numpy"):
+        assert engine.compiled_backend() is False
+    assert engine.compiled_backend() is False  # decided once, not warned again
+    sc = RigidBodyScenario(trials=5)
+    run = engine.integrate(make_controller("pv", sc), sc, engine.draw_blocks(sc, [0]))
+    assert np.all(np.isfinite(run.samples))
